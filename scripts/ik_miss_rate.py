@@ -1,0 +1,88 @@
+"""Measure the IK screen's misses on the paper's task: how many compositions rejected as
+unreachable does a far more exhaustive search reach?
+
+Takes a seeded sample of the compositions the kinematics stage rejects, and runs the
+Pinocchio solver (the other implementation) on each from many more seeds (default 256 per
+target, against the screen's 8) at the target the screen failed. A composition the
+exhaustive search reaches at both targets is a miss.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from synth.composition import Enumeration
+from synth.ik import draw_seeds, solve
+from synth.library import load_library
+from synth.robot import Robot
+from synth.stages import Candidate, Context, KinematicsStage, ReachStage
+from synth.task import Task
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--sample", type=int, default=300, help="rejected compositions to retry")
+    parser.add_argument("--seeds", type=int, default=256, help="seeds per target in the retry")
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args()
+    task = Task.default()
+    enumeration = Enumeration(load_library(), task.min_dof, task.max_dof)
+    candidates = [Candidate(c) for c in enumeration]
+    context = Context()
+    reached = [v.candidate for v in ReachStage().evaluate(candidates, task, context) if v.passed]
+    started = time.perf_counter()
+    verdicts = []
+    for i in range(0, len(reached), 1024):
+        verdicts += KinematicsStage().evaluate(reached[i : i + 1024], task, context)
+    screen = time.perf_counter() - started
+    rejected = [v.candidate.composition for v in verdicts if not v.passed]
+    rng = np.random.default_rng(args.seed)
+    sample = [rejected[i] for i in sorted(rng.choice(len(rejected), args.sample, replace=False))]
+    settings = task.ik
+    misses = []
+    started = time.perf_counter()
+    for composition in sample:
+        robot = Robot.from_composition(composition)
+        found = True
+        for waypoint in (task.start, task.goal):
+            seeds = draw_seeds(robot.lower, robot.upper, args.seeds, rng)
+            if not solve(
+                robot,
+                task.target(waypoint),
+                task.ik_settings(waypoint),
+                seeds=seeds,
+                max_solutions=1,
+            ):
+                found = False
+                break
+        if found:
+            misses.append(composition.name)
+    retry = time.perf_counter() - started
+    rate = len(misses) / len(sample)
+    print(
+        f"screen: {len(reached)} compositions, {len(rejected)} rejected as unreachable, "
+        f"{screen:.1f} s ({settings.seeds} seeds per target)"
+    )
+    print(f"exhaustive retry: {len(sample)} of them, {args.seeds} seeds per target, {retry:.1f} s")
+    print(
+        f"misses: {len(misses)} of {len(sample)} = {100 * rate:.2f} % "
+        f"(95 % upper bound {100 * _upper(len(misses), len(sample)):.2f} %)"
+    )
+    for name in misses:
+        print(f"  missed: {name}")
+
+
+def _upper(k: int, n: int) -> float:
+    """One-sided 95 % upper confidence bound of a binomial rate (Clopper-Pearson for k = 0,
+    normal approximation otherwise)."""
+    if k == 0:
+        return 1.0 - 0.05 ** (1.0 / n)
+    p = k / n
+    return min(1.0, p + 1.645 * (p * (1 - p) / n) ** 0.5)
+
+
+if __name__ == "__main__":
+    main()

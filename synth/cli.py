@@ -1,0 +1,320 @@
+"""The ``synth`` command line: a thin layer over the public API.
+
+Every domain error (a :class:`~synth.exceptions.SynthError`) becomes one line on stderr and
+exit code 1, in :class:`_Commands`; usage errors are click's (exit code 2).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+from typer.core import TyperGroup
+
+from synth.exceptions import SynthError
+
+if TYPE_CHECKING:
+    from synth.composition import Enumeration
+    from synth.library import ModuleLibrary
+
+
+class _Commands(TyperGroup):
+    """The one place where domain errors become one line on stderr and exit code 1."""
+
+    def invoke(self, ctx: Any) -> Any:
+        try:
+            return super().invoke(ctx)
+        except SynthError as e:
+            typer.echo(f"error: {e}", err=True)
+            raise typer.Exit(1) from None
+
+
+app = typer.Typer(
+    cls=_Commands,
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    help="Task-driven configuration synthesis of modular robot manipulators.",
+)
+
+LibraryOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--library",
+        "-l",
+        help="Folder of module files (default: the shipped 'paper' library).",
+        show_default=False,
+    ),
+]
+MinDof = Annotated[int, typer.Option("--min-dof", min=1, help="Smallest DOF.")]
+MaxDof = Annotated[int, typer.Option("--max-dof", min=1, help="Largest DOF.")]
+
+
+def _library(path: Path | None) -> ModuleLibrary:
+    from synth.library import load_library
+
+    return load_library(path)
+
+
+def _enumeration(library: Path | None, min_dof: int, max_dof: int) -> Enumeration:
+    from synth.composition import Enumeration
+
+    return Enumeration(_library(library), min_dof, max_dof)
+
+
+@app.command()
+def modules(library: LibraryOption = None) -> None:
+    """Show a library's modules, like the paper's Table I."""
+    from synth.library_table import module_table
+
+    typer.echo(module_table(_library(library)))
+
+
+@app.command()
+def count(library: LibraryOption = None, min_dof: MinDof = 2, max_dof: MaxDof = 6) -> None:
+    """Count the compositions per DOF and in total (eq. 2)."""
+    from synth.report import format_table
+
+    enumeration = _enumeration(library, min_dof, max_dof)
+    rows = [[str(dof), str(n)] for dof, n in enumeration.counts_by_dof().items()]
+    rows.append(["total", str(enumeration.size)])
+    typer.echo(format_table(["DOF", "compositions"], rows))
+
+
+@app.command("list")
+def list_compositions(
+    library: LibraryOption = None,
+    min_dof: MinDof = 2,
+    max_dof: MaxDof = 6,
+    limit: Annotated[int, typer.Option(min=0, help="Most compositions to list (0: all).")] = 20,
+    offset: Annotated[int, typer.Option(min=0, help="Compositions to skip first.")] = 0,
+) -> None:
+    """List compositions with their index k, in enumeration order."""
+    enumeration = _enumeration(library, min_dof, max_dof)
+    last = enumeration.size if limit == 0 else min(enumeration.size, offset + limit)
+    for k in range(offset + 1, last + 1):
+        composition = enumeration.at(k)
+        typer.echo(f"{k}\t{composition.dof}\t{composition.name}")
+
+
+@app.command()
+def export(
+    names: Annotated[
+        list[str] | None,
+        typer.Argument(help="Composition names, e.g. B-J1-L1-J1-L3-EE2.", show_default=False),
+    ] = None,
+    output: Annotated[
+        Path | None,
+        typer.Option(
+            "--output", "-o", help="URDF file to write (one composition).", show_default=False
+        ),
+    ] = None,
+    directory: Annotated[
+        Path | None,
+        typer.Option(
+            "--dir", "-d", help="Folder to write <name>.urdf files into.", show_default=False
+        ),
+    ] = None,
+    indices: Annotated[
+        str | None,
+        typer.Option(
+            "--indices",
+            help="Also export an index range K1:K2 (inclusive), with --dir.",
+            show_default=False,
+        ),
+    ] = None,
+    library: LibraryOption = None,
+    min_dof: MinDof = 1,
+    max_dof: MaxDof = 99,
+) -> None:
+    """Write compositions as URDF files."""
+    from synth.assembly import assemble_urdf
+    from synth.exceptions import CompositionError
+
+    enumeration = _enumeration(library, min_dof, max_dof)
+    chosen = [enumeration.parse(n) for n in names or []]
+    if indices:
+        try:
+            first, last = (int(part) for part in indices.split(":"))
+        except ValueError:
+            raise CompositionError(
+                f"--indices {indices!r}: give K1:K2 with whole numbers, e.g. 1:100"
+            ) from None
+        chosen += [enumeration.at(k) for k in range(first, last + 1)]
+    if not chosen:
+        raise CompositionError("nothing to export: give composition names or --indices K1:K2")
+    if output is not None:
+        if len(chosen) != 1 or directory is not None:
+            raise CompositionError("-o/--output writes one composition; use --dir for several")
+        output.write_text(assemble_urdf(chosen[0]), encoding="utf-8")
+        typer.echo(f"wrote {output}")
+        return
+    if directory is None:
+        raise CompositionError("say where to write: -o FILE.urdf for one composition, --dir DIR")
+    directory.mkdir(parents=True, exist_ok=True)
+    for composition in chosen:
+        (directory / f"{composition.name}.urdf").write_text(
+            assemble_urdf(composition), encoding="utf-8"
+        )
+    typer.echo(f"wrote {len(chosen)} URDF file(s) to {directory}")
+
+
+@app.command()
+def task(
+    file: Annotated[
+        Path | None,
+        typer.Argument(
+            help="Task file to check and show (default: the built-in task).", show_default=False
+        ),
+    ] = None,
+    write: Annotated[
+        Path | None,
+        typer.Option(
+            "--write",
+            help="Write the built-in task's TOML here, to start a task of your own.",
+            show_default=False,
+        ),
+    ] = None,
+) -> None:
+    """Check and show a task file, or write the built-in one out."""
+    from synth.task import Task, default_task_text
+
+    if write is not None:
+        write.write_text(default_task_text(), encoding="utf-8")
+        typer.echo(f"wrote {write}")
+        return
+    t = Task.load(file) if file else Task.default()
+    typer.echo(f"task {t.name!r} ({t.source})")
+    typer.echo(f"  base {list(t.base_position)} rpy {list(t.base_rpy)}")
+    typer.echo(f"  start {list(t.start.position)}  goal {list(t.goal.position)}")
+    typer.echo(f"  payload force {list(t.force)} N, moment {list(t.moment)} N m")
+    for o in t.obstacles:
+        typer.echo(f"  obstacle {o.name or ''} centre {list(o.center)} radius {o.radius:g} m")
+    typer.echo(
+        f"  dt {t.dt:g}, DOF {t.min_dof}..{t.max_dof}, planner {t.planner.method}, seed {t.seed}"
+    )
+
+
+@app.command()
+def run(
+    task_file: Annotated[
+        Path | None,
+        typer.Argument(
+            metavar="TASK",
+            help="Task file (TOML); default: the seed paper's task.",
+            show_default=False,
+        ),
+    ] = None,
+    library: LibraryOption = None,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            "--workers",
+            "-w",
+            min=1,
+            help="Worker processes (default: all cores; 1: in-process).",
+            show_default=False,
+        ),
+    ] = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Results folder to write.")] = Path(
+        "results"
+    ),
+    planner: Annotated[
+        str | None,
+        typer.Option(
+            help="Obstacle planner: proposed, rrt or both (default: the task's).",
+            show_default=False,
+        ),
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")] = False,
+) -> None:
+    """Run the synthesis funnel over every composition and write a results folder."""
+    from dataclasses import replace
+
+    from synth.exceptions import TaskError
+    from synth.progress import StageBars
+    from synth.report import table_ii
+    from synth.synthesis import synthesize
+    from synth.task import PLANNERS, Task
+
+    t = Task.load(task_file) if task_file else Task.default()
+    if planner is not None:
+        if planner not in PLANNERS:
+            raise TaskError(
+                "--planner", "", f"unknown planner {planner!r}; valid: {', '.join(PLANNERS)}"
+            )
+        t = replace(t, planner=replace(t.planner, method=planner))  # type: ignore[arg-type]
+    lib = _library(library)
+    with StageBars(enabled=not quiet) as bars:
+        result = synthesize(t, lib, workers=workers, out=out, progress=bars.update)
+    typer.echo(
+        f"task {t.name!r}, library {lib.name!r}: {result.total} compositions, "
+        f"{result.workers} worker(s)"
+    )
+    typer.echo(table_ii(result.stages, result.total, paper=t.is_default()))
+    from synth.report import planner_comparison
+
+    comparison = planner_comparison(result)
+    if comparison:
+        typer.echo(comparison)
+    typer.echo(f"{len(result.survivors)} survivor(s); results in {out}/")
+    if result.interrupted:
+        typer.echo("interrupted: the finished stages' records are kept", err=True)
+        raise typer.Exit(130)
+
+
+@app.command()
+def explain(
+    results: Annotated[Path, typer.Argument(help="Results folder of 'synth run'.")],
+    name: Annotated[str, typer.Argument(help="Composition name.")],
+) -> None:
+    """Say what a run decided for one composition, and why."""
+    from synth.results import explain_record
+
+    typer.echo(explain_record(results, name))
+
+
+@app.command()
+def check(
+    results: Annotated[Path, typer.Argument(help="Results folder of 'synth run'.")],
+) -> None:
+    """Re-check every survivor independently: yourdfpy FK of its URDF, limits, torques."""
+    from synth.recheck import recheck_results
+
+    reports = recheck_results(results)
+    failed = [r for r in reports if not r.ok]
+    for r in reports:
+        typer.echo(r.describe())
+    typer.echo(f"{len(reports) - len(failed)} of {len(reports)} survivor(s) pass the re-check")
+    if failed:
+        raise typer.Exit(1)
+
+
+@app.command()
+def plot(
+    results: Annotated[Path, typer.Argument(help="Results folder of 'synth run'.")],
+    name: Annotated[
+        str | None,
+        typer.Argument(
+            help="A survivor to draw (Fig. 4); omit it for the funnel chart.", show_default=False
+        ),
+    ] = None,
+    output: Annotated[Path, typer.Option("--output", "-o", help="PNG file to write.")] = Path(
+        "fig.png"
+    ),
+) -> None:
+    """Draw a survivor's paths like the paper's Fig. 4, or the funnel of stage counts."""
+    from synth.plot import plot_funnel, plot_paths
+
+    if name is None:
+        plot_funnel(results, output)
+    else:
+        plot_paths(results, name, output)
+    typer.echo(f"wrote {output}")
+
+
+def main() -> None:
+    """Entry point of the ``synth`` command."""
+    app(prog_name="synth")

@@ -1,0 +1,125 @@
+"""Module libraries: a folder of module files, loaded and validated as a whole."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+
+from synth.exceptions import LibraryError
+from synth.module import KINDS, Kind, ModuleSpec, parse_module, sort_modules
+
+DEFAULT_LIBRARY = "paper"
+"""The shipped library: the seed paper's Table I modules."""
+
+
+def shipped_libraries_root() -> Path:
+    """The folder that holds the shipped libraries (``modules_urdf/``).
+
+    An installed wheel carries it inside the package (``synth/modules_urdf``); a source
+    checkout has it beside the package.
+    """
+    package = Path(__file__).resolve().parent
+    for candidate in (package / "modules_urdf", package.parent / "modules_urdf"):
+        if (candidate / DEFAULT_LIBRARY).is_dir():
+            return candidate
+    raise LibraryError(
+        f"the shipped module libraries are missing (looked in {package / 'modules_urdf'} "
+        f"and {package.parent / 'modules_urdf'}); reinstall synth"
+    )
+
+
+@dataclass(frozen=True)
+class ModuleLibrary:
+    """A validated set of modules, in library order (kind, then natural name order).
+
+    Attributes:
+        name: The library's name (its folder's name).
+        path: The folder it was loaded from.
+        modules: Module name -> spec, in library order.
+    """
+
+    name: str
+    path: Path
+    modules: Mapping[str, ModuleSpec] = field(repr=False)
+
+    def __post_init__(self) -> None:
+        ordered = {m.name: m for m in sort_modules(self.modules.values())}
+        object.__setattr__(self, "modules", MappingProxyType(ordered))
+        missing = [k for k in KINDS if not self.of_kind(k)]
+        if missing:
+            raise LibraryError(
+                f"{self.path}: the library has no {' and no '.join(missing)} module; "
+                "a composition needs a base, a joint, a link and an end effector"
+            )
+
+    @classmethod
+    def load(cls, path: Path | str | None = None) -> ModuleLibrary:
+        """Load every ``*.xml`` module file of a folder (the shipped library when None).
+
+        Raises:
+            LibraryError: The folder is missing or empty, two files define the same module,
+                or a kind is missing.
+            ModuleError: A module file is invalid (the first one found, in file name order).
+        """
+        folder = shipped_libraries_root() / DEFAULT_LIBRARY if path is None else Path(path)
+        if not folder.is_dir():
+            raise LibraryError(
+                f"{folder}: not a folder; --library takes a folder of module files (*.xml)"
+            )
+        files = sorted(folder.glob("*.xml"))
+        if not files:
+            raise LibraryError(f"{folder}: holds no module files (*.xml)")
+        modules: dict[str, ModuleSpec] = {}
+        for file in files:
+            spec = parse_module(file)
+            if spec.name in modules:
+                raise LibraryError(
+                    f"{file}: module name {spec.name!r} is already defined by "
+                    f"{modules[spec.name].path}; module names must be unique"
+                )
+            modules[spec.name] = spec
+        return cls(name=folder.resolve().name, path=folder, modules=modules)
+
+    def __getitem__(self, name: str) -> ModuleSpec:
+        try:
+            return self.modules[name]
+        except KeyError:
+            raise LibraryError(
+                f"unknown module {name!r}; library {self.name!r} has {', '.join(self.modules)}"
+            ) from None
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.modules
+
+    def __iter__(self) -> Iterator[ModuleSpec]:
+        return iter(self.modules.values())
+
+    def __len__(self) -> int:
+        return len(self.modules)
+
+    def of_kind(self, kind: Kind) -> tuple[ModuleSpec, ...]:
+        """The modules of one kind, in library order."""
+        return tuple(m for m in self.modules.values() if m.kind == kind)
+
+    @property
+    def bases(self) -> tuple[ModuleSpec, ...]:
+        return self.of_kind("base")
+
+    @property
+    def joints(self) -> tuple[ModuleSpec, ...]:
+        return self.of_kind("joint")
+
+    @property
+    def links(self) -> tuple[ModuleSpec, ...]:
+        return self.of_kind("link")
+
+    @property
+    def end_effectors(self) -> tuple[ModuleSpec, ...]:
+        return self.of_kind("end_effector")
+
+
+def load_library(path: Path | str | None = None) -> ModuleLibrary:
+    """Load a module library folder; the shipped ``paper`` library when ``path`` is None."""
+    return ModuleLibrary.load(path)

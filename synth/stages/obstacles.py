@@ -1,0 +1,221 @@
+"""Stage 5, obstacles: a collision-free path with the avoidance planner or with TS-RRT.
+
+Every path a planner returns is re-checked independently of the planner: sampled at
+``dt / check_factor`` (and at its via points), with Coal's exact distances, the joint limits
+and the static torques (from the batched chain kinematics, not the planner's Pinocchio ones).
+The planners certify their paths between samples, so a violation here is a bug and raises
+:class:`~synth.exceptions.VerificationError`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+
+from synth.chain import ChainBatch, ChainSpec
+from synth.collision import CollisionModel, Obstacle
+from synth.exceptions import VerificationError
+from synth.ik import seed_rng
+from synth.path import JointPath, sample_times
+from synth.planner import PlanResult, plan_avoiding
+from synth.robot import Robot
+from synth.rrt import ts_rrt
+from synth.stages.base import (
+    LIMIT_RTOL,
+    Candidate,
+    Context,
+    PerCandidateStage,
+    Verdict,
+    torque_ratio,
+)
+from synth.stages.path import check_path, solution_pairs
+from synth.stages.static import holding_torques
+from synth.task import Task
+
+PlannerName = Literal["proposed", "rrt"]
+
+
+def task_obstacles(task: Task) -> list[Obstacle]:
+    """The task's obstacles in the robot's base frame."""
+    return [
+        Obstacle(task.point_base(o.center), o.radius, o.name or f"obstacle {i + 1}")
+        for i, o in enumerate(task.obstacles)
+    ]
+
+
+def collision_model(robot: Robot, task: Task) -> CollisionModel:
+    """The robot's collision model for the task's obstacles (kept in ``robot.cache``)."""
+    key = ("collision", id(task))
+    model = robot.cache.get(key)
+    if model is None:
+        model = robot.cache[key] = CollisionModel(robot, task_obstacles(task))
+    assert isinstance(model, CollisionModel)
+    return model
+
+
+def tcp_trace(robot: Robot, Q: np.ndarray, task: Task) -> np.ndarray:
+    """TCP positions of configurations Q in the world frame [m], shape (m, 3)."""
+    T = task.T_world_base
+    return np.array([T[:3, :3] @ robot.tcp_position(q) + T[:3, 3] for q in Q])
+
+
+def path_metrics(trace: np.ndarray) -> dict[str, float]:
+    """Length [m] of a TCP trace and its total turning angle [rad] (smaller is smoother)."""
+    steps = np.diff(trace, axis=0)
+    lengths = np.linalg.norm(steps, axis=1)
+    moving = steps[lengths > 1e-9] / lengths[lengths > 1e-9, None]
+    cosines = np.clip(np.sum(moving[1:] * moving[:-1], axis=1), -1.0, 1.0)
+    return {"path_length": float(lengths.sum()), "turning": float(np.arccos(cosines).sum())}
+
+
+def fine_torques(robot: Robot, task: Task, Q: np.ndarray) -> np.ndarray:
+    """Holding torques at configurations Q (m, nq) [N m | N]. The payload's come from the
+    batched chain kinematics (a second implementation beside the Pinocchio one the stages
+    use); the modules' weight, when asked for, from Pinocchio."""
+    force, moment, gravity = task.load_base
+    if gravity is not None or robot.composition is None:
+        return np.array([holding_torques(robot, task, q) for q in Q]).reshape(Q.shape)
+    batch = ChainBatch.stack([ChainSpec.from_composition(robot.composition)])
+    p_tcp, origins, axes = batch.forward(Q.T)
+    J = batch.jacobian(p_tcp, origins, axes)  # (nq, 3, m)
+    angular = np.where(robot.prismatic[:, None, None], 0.0, axes)
+    return -(np.einsum("jim,i->mj", J, force) + np.einsum("jim,i->mj", angular, moment))
+
+
+def verify_path(
+    robot: Robot, collisions: CollisionModel, task: Task, path: JointPath
+) -> dict[str, Any]:
+    """The fine re-check of a path; raises VerificationError on any violation."""
+    dt = task.dt / task.planner.check_factor
+    times = np.union1d(sample_times(dt), path.breaks)
+    Q = path.at(times)
+    problem = ""
+    if np.any(robot.lower - 1e-9 > Q) or np.any(robot.upper + 1e-9 < Q):
+        problem = "a joint leaves its limits"
+    peak_torque = float(np.max(torque_ratio(fine_torques(robot, task, Q), robot.effort)))
+    if peak_torque > 1.0 + LIMIT_RTOL:
+        problem = problem or f"a joint needs {peak_torque:.6f} times its torque limit"
+    clearance = np.array([collisions.closest(q) for q in Q])
+    lowest = float(clearance.min())
+    if lowest <= 0.0:
+        k = int(np.argmin(clearance))
+        contact = collisions.first_contact(Q[k])
+        assert contact is not None
+        problem = problem or f"{contact.describe()} at t = {times[k]:.5f}"
+    if problem:
+        name = robot.composition.name if robot.composition else "robot"
+        raise VerificationError(
+            f"{name}: the fine re-check of a planned path failed ({problem}); "
+            "the planner certified this path, so this is a bug in synth"
+        )
+    return {
+        "samples": len(times),
+        "dt": dt,
+        "min_clearance": lowest,
+        "peak_torque_ratio": peak_torque,
+    }
+
+
+def start_pair(
+    candidate: Candidate, robot: Robot, collisions: CollisionModel, task: Task
+) -> tuple[np.ndarray, np.ndarray] | str:
+    """The (start, goal) IK solution pair both planners start from, or why there is none.
+
+    The pairs go closest first (as in the path stage); the first whose two configurations
+    are collision-free and whose cubic path holds the torques is taken, else the first
+    collision-free one (the planner's via points may still hold them).
+    """
+    contacts: dict[int, Any] = {}
+
+    def contact(q: np.ndarray) -> Any:
+        if id(q) not in contacts:
+            contacts[id(q)] = collisions.first_contact(q)
+        return contacts[id(q)]
+
+    assert candidate.path is not None
+    chosen = candidate.path.waypoints[0], candidate.path.waypoints[-1]
+    fallback = None
+    for q_s, q_g in solution_pairs(candidate.q_start, candidate.q_goal):
+        if contact(q_s) is not None or contact(q_g) is not None:
+            continue
+        if np.array_equal(q_s, chosen[0]) and np.array_equal(q_g, chosen[1]):
+            return q_s, q_g  # the path stage's own pair: its cubic path holds
+        if check_path(robot, task, JointPath.cubic(q_s, q_g), task.dt)[0]:
+            return q_s, q_g
+        fallback = fallback or (q_s, q_g)
+    if fallback is not None:
+        return fallback
+    for label, solutions in (("start", candidate.q_start), ("goal", candidate.q_goal)):
+        hits = [contact(q) for q in solutions]
+        if all(h is not None for h in hits):
+            worst = min(hits, key=lambda h: h.clearance)
+            return (
+                f"every {label} configuration collides ({len(solutions)} IK solutions; "
+                f"e.g. {worst.describe()})"
+            )
+    raise AssertionError("unreachable: some start and some goal solution are free")
+
+
+class ObstaclesStage(PerCandidateStage):
+    """Plans with the avoidance planner (``proposed``) or TS-RRT (``rrt``) from the start and
+    goal solutions of the obstacle-free path, then re-checks the path finely."""
+
+    title = "with obstacles"
+    chunk = 2
+
+    def __init__(self, planner: PlannerName = "proposed", *, baseline: bool = False):
+        self.planner = planner
+        self.baseline = baseline
+        self.name = "obstacles:rrt" if baseline else "obstacles"
+        self.title = f"with obstacles: {'TS-RRT' if planner == 'rrt' else 'proposed planner'}"
+
+    def evaluate_one(self, candidate: Candidate, task: Task, context: Context) -> Verdict:
+        import time
+
+        robot = context.robot(candidate.composition)
+        collisions = collision_model(robot, task)
+        assert candidate.path is not None, "the path stage passes only candidates with a path"
+        label = "obstacles (TS-RRT)" if self.planner == "rrt" else "obstacles"
+        ends = start_pair(candidate, robot, collisions, task)
+        if isinstance(ends, str):
+            return Verdict(
+                False,
+                f"{label}: {ends}",
+                candidate.but(data={self.name: {"planner": self.planner}}),
+            )
+        q_start, q_goal = ends
+        rng = seed_rng(task.seed, f"{candidate.name}:{self.planner}")
+        started = time.perf_counter()
+        result: PlanResult
+        if self.planner == "rrt":
+            result = ts_rrt(robot, collisions, task, q_start, rng)
+        else:
+            result = plan_avoiding(robot, collisions, task, q_start, q_goal, rng)
+        seconds = time.perf_counter() - started
+        T = task.T_world_base
+        world = (result.points @ T[:3, :3].T + T[:3, 3]) if len(result.points) else result.points
+        found: dict[str, Any] = {
+            "planner": self.planner,
+            "seconds": round(seconds, 6),
+            "evaluations": result.evaluations,
+        }
+        if self.planner == "rrt":
+            found["nodes"] = len(result.points)
+        else:
+            found["intermediate_points"] = world.tolist()
+        if not result.ok:
+            return Verdict(
+                False, f"{label}: {result.reason}", candidate.but(data={self.name: found})
+            )
+        assert result.path is not None
+        found["fine_check"] = verify_path(robot, collisions, task, result.path)
+        _, Q = result.path.sample(task.dt)
+        found.update(path_metrics(tcp_trace(robot, Q, task)))
+        found["waypoints"] = result.path.waypoints.tolist()
+        if self.planner == "rrt":
+            found["tree"] = {"points": world.tolist(), "edges": [list(e) for e in result.edges]}
+        changes: dict[str, Any] = {"data": {self.name: found}}
+        if not self.baseline:
+            changes["path"] = result.path
+        return Verdict(True, "", candidate.but(**changes))

@@ -1,0 +1,50 @@
+"""Assembly: every composition's URDF loads in Pinocchio and yourdfpy, with the same FK."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pinocchio as pin
+import yourdfpy
+from lxml import etree
+
+from synth.assembly import assemble_urdf
+from synth.composition import parse_composition
+from synth.robot import Robot
+from tests.utils import random_compositions, yourdfpy_tcp
+
+
+def test_every_module_assembles(library):
+    """Each module in a composition with the others: loads in Pinocchio and yourdfpy."""
+    names = ["B-J1-L1-J2-L2-EE1", "B-J2-L3-J1-L1-EE2"]
+    for name in names:
+        urdf = assemble_urdf(parse_composition(name, library))
+        model = pin.buildModelFromXML(urdf)
+        robot = yourdfpy.URDF.load(io.StringIO(urdf), load_meshes=False)
+        assert model.nq == 3 == len(robot.actuated_joint_names)
+    used = {m for name in names for m in name.split("-")}
+    assert used == set(library.modules)
+
+
+def test_urdf_is_plain_urdf(library):
+    urdf = assemble_urdf(parse_composition("B-J1-L1-J1-L3-EE2", library))
+    root = etree.fromstring(urdf.encode())
+    assert root.tag == "robot" and root.get("name") == "B-J1-L1-J1-L3-EE2"
+    assert {child.tag for child in root} <= {"link", "joint"}
+    assert "${" not in urdf and "capsule" not in urdf
+    names = [e.get("name") for e in root if e.tag in ("link", "joint")]
+    assert len(names) == len(set(names))
+    assert root.find("link[@name='tcp']") is not None
+
+
+def test_pinocchio_fk_equals_yourdfpy_fk(library):
+    """On random compositions and joint values, two URDF consumers agree on T_base_tcp."""
+    rng = np.random.default_rng(7)
+    for composition in random_compositions(library, 25, seed=11):
+        robot = Robot.from_composition(composition)
+        names = [robot.model.names[j] for j in range(1, robot.model.njoints)]
+        for _ in range(3):
+            q = rng.uniform(robot.lower, robot.upper)
+            expected = yourdfpy_tcp(robot.urdf, names, q)
+            assert np.allclose(robot.tcp_pose(q), expected, atol=1e-10), composition.name

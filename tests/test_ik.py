@@ -1,0 +1,127 @@
+"""IK: convergence, limits, determinism, misses, and the two implementations against each other."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from synth.chain import ChainBatch, ChainSpec
+from synth.composition import parse_composition
+from synth.ik import IKSettings, Target, draw_seeds, seed_rng, solve, solve_batch, verify
+from synth.robot import Robot
+from tests.utils import random_compositions
+
+SETTINGS = IKSettings()
+
+
+def _reachable_targets(library, count: int, seed: int):
+    """(composition, robot, target) with the target the FK of a random configuration."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for composition in random_compositions(library, count, seed=seed, min_dof=4):
+        robot = Robot.from_composition(composition)
+        q = rng.uniform(robot.lower, robot.upper)
+        out.append((composition, robot, robot.tcp_position(q)))
+    return out
+
+
+def test_batch_converges_within_limits(library):
+    cases = _reachable_targets(library, 40, seed=21)
+    solved = 0
+    for composition, robot, target in cases:
+        spec = ChainSpec.from_composition(composition)
+        seeds = draw_seeds(spec.lower, spec.upper, 8, seed_rng(0, composition.name)).T
+        q, err, ok = solve_batch(ChainBatch.stack([spec], 8), target, seeds, SETTINGS)
+        assert np.all(q >= spec.lower[:, None] - 1e-12) and np.all(q <= spec.upper[:, None] + 1e-12)
+        if ok.any():
+            solved += 1
+            best = q[:, int(np.argmin(err))]
+            assert np.linalg.norm(robot.tcp_position(best) - target) <= SETTINGS.tolerance
+    assert solved == len(cases)  # every target is the FK of some configuration
+
+
+def test_pinocchio_solver_converges_within_limits(library):
+    for composition, robot, target in _reachable_targets(library, 25, seed=22):
+        solutions = solve(robot, Target(target), SETTINGS, rng=np.random.default_rng(0))
+        assert solutions, composition.name
+        for q in solutions:
+            ok, error = verify(robot, Target(target), q, SETTINGS)
+            assert ok and error <= 1e-4
+            assert robot.within_limits(q)
+
+
+def test_prismatic_limits_are_respected_without_clipping(library):
+    """A target that needs the prismatic joints beyond their range is not reached."""
+    robot = Robot.from_composition(parse_composition("B-J2-L2-EE2", library))
+    top = robot.tcp_position(robot.upper)
+    assert not solve(robot, Target(top + np.array([0.0, 0.0, 0.01])), SETTINGS)
+    q = solve(robot, Target(top - np.array([0.0, 0.0, 0.05])), SETTINGS)[0]
+    assert robot.within_limits(q) and abs(q.sum() - 0.25) <= 1e-4
+
+
+def test_unreachable_target_is_reported_with_its_distance(library):
+    composition = parse_composition("B-J1-L1-J1-L1-EE1", library)
+    spec = ChainSpec.from_composition(composition)
+    target = np.array([5.0, 0.0, 0.0])
+    seeds = draw_seeds(spec.lower, spec.upper, 8, seed_rng(0, composition.name)).T
+    _, err, ok = solve_batch(ChainBatch.stack([spec], 8), target, seeds, SETTINGS)
+    assert not ok.any()
+    assert err.min() >= 5.0 - composition.reach_length - 1e-9
+
+
+def test_seeds_are_deterministic_per_composition():
+    lower, upper = np.array([-1.0, 0.0]), np.array([1.0, 0.2])
+    a = draw_seeds(lower, upper, 5, seed_rng(3, "B-J1-L1-EE1"))
+    b = draw_seeds(lower, upper, 5, seed_rng(3, "B-J1-L1-EE1"))
+    c = draw_seeds(lower, upper, 5, seed_rng(4, "B-J1-L1-EE1"))
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+    assert np.allclose(a[0], [0.0, 0.1])  # the first seed is mid-range
+
+
+def test_batch_result_does_not_depend_on_batch_neighbours(library):
+    compositions = random_compositions(library, 6, seed=30, min_dof=6, max_dof=6)
+    specs = [ChainSpec.from_composition(c) for c in compositions]
+    seeds = np.concatenate(
+        [
+            draw_seeds(s.lower, s.upper, 4, seed_rng(0, c.name))
+            for s, c in zip(specs, compositions, strict=True)
+        ]
+    ).T
+    target = np.array([1.5, 1.5, 2.0])
+    q_all, err_all, _ = solve_batch(ChainBatch.stack(specs, 4), target, seeds, SETTINGS)
+    q_one, err_one, _ = solve_batch(
+        ChainBatch.stack(specs[2:3], 4), target, seeds[:, 8:12], SETTINGS
+    )
+    assert np.array_equal(q_all[:, 8:12], q_one) and np.array_equal(err_all[8:12], err_one)
+
+
+def test_orientation_target(library):
+    robot = Robot.from_composition(
+        parse_composition("B-J1-L3-J1-L3-J1-L1-J1-L3-J1-L1-EE1", library)
+    )
+    rng = np.random.default_rng(5)
+    q_true = rng.uniform(robot.lower, robot.upper)
+    T = robot.tcp_pose(q_true)
+    target = Target(T[:3, 3], T[:3, :3])
+    seeds = np.vstack(
+        [q_true + rng.normal(scale=0.3, size=robot.nq)]
+        + [rng.uniform(robot.lower, robot.upper) for _ in range(15)]
+    )
+    solutions = solve(robot, target, SETTINGS, seeds=np.clip(seeds, robot.lower, robot.upper))
+    assert solutions
+    for q in solutions:
+        pose = robot.tcp_pose(q)
+        assert np.linalg.norm(pose[:3, 3] - T[:3, 3]) <= 1e-4
+        angle = np.arccos(np.clip((np.trace(pose[:3, :3].T @ T[:3, :3]) - 1) / 2, -1, 1))
+        assert angle <= SETTINGS.orientation_tolerance
+
+
+@pytest.mark.parametrize("seed", [40, 41])
+def test_batch_and_pinocchio_solvers_agree_on_reachability(library, seed):
+    """The screen and the reference solver find the same targets reachable (FK targets are)."""
+    for composition, robot, target in _reachable_targets(library, 10, seed=seed):
+        spec = ChainSpec.from_composition(composition)
+        seeds = draw_seeds(spec.lower, spec.upper, 8, seed_rng(0, composition.name))
+        _, _, ok = solve_batch(ChainBatch.stack([spec], 8), target, seeds.T, SETTINGS)
+        reference = solve(robot, Target(target), SETTINGS, seeds=seeds)
+        assert bool(ok.any()) == bool(reference)

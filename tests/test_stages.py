@@ -1,0 +1,136 @@
+"""Stage logic on hand-made cases: too short, out of the workspace, torque at the limit, paths."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from synth.composition import Enumeration, parse_composition
+from synth.path import JointPath, sample_times
+from synth.robot import Robot
+from synth.stages import Candidate, Context, KinematicsStage, PathStage, ReachStage, StaticStage
+from synth.stages.path import check_path
+from synth.task import Task, Waypoint
+
+
+def _candidate(library, name: str) -> Candidate:
+    return Candidate(Enumeration(library).parse(name))
+
+
+def test_reach_rejects_a_short_composition_with_numbers(library):
+    stage = ReachStage()
+    verdict = stage.evaluate([_candidate(library, "B-J1-L1-EE1")], Task.default(), Context())[0]
+    assert not verdict.passed
+    assert verdict.reason == "reach: length l = 1.400 m < 2.915 m from the base to the start"
+    long = stage.evaluate(
+        [_candidate(library, "B-J1-L1-J1-L1-J1-L1-EE1")], Task.default(), Context()
+    )[0]
+    assert long.passed
+
+
+def test_kinematics_rejects_a_target_out_of_the_workspace(library):
+    """B-J1-L2-J1-L2-EE1 is a straight column turning about its axis: its TCP stays at
+    (0, 0, 2.4)."""
+    task = replace(
+        Task.default(),
+        start=Waypoint((1.0, 0.0, 1.0)),
+        goal=Waypoint((0.0, 0.0, 2.4)),
+        obstacles=(),
+    )
+    column = _candidate(library, "B-J1-L2-J1-L2-EE1")
+    assert ReachStage().evaluate([column], task, Context())[0].passed  # long enough
+    verdict = KinematicsStage().evaluate([column], task, Context())[0]
+    assert not verdict.passed
+    assert verdict.reason.startswith(
+        "kinematics: no IK solution at the start within the joint limits: the best of 8 seeds ends"
+    )
+    ok = KinematicsStage().evaluate(
+        [column], replace(task, start=Waypoint((0.0, 0.0, 2.4))), Context()
+    )[0]
+    assert ok.passed and len(ok.candidate.q_start) >= 1 and len(ok.candidate.q_goal) >= 1
+
+
+def _horizontal_arm(library):
+    """B-J1-L1-J1-L1-EE1 at q = 0 and the force that loads its most loaded joint exactly to
+    its limit."""
+    composition = parse_composition("B-J1-L1-J1-L1-EE1", library)
+    robot = Robot.from_composition(composition)
+    q = np.array([0.3, 0.4, 0.0])
+    unit = robot.static_torques(q, [1.0, 0.0, 0.0])
+    scale = float(np.min(robot.effort / np.abs(np.where(unit == 0, 1e-300, unit))))
+    return composition, robot, q, scale
+
+
+def test_static_passes_a_torque_exactly_at_the_limit(library):
+    composition, robot, q, scale = _horizontal_arm(library)
+    tcp = tuple(robot.tcp_position(q))
+    for factor, passes in ((1.0, True), (1.0 + 1e-6, False)):
+        task = replace(
+            Task.default(),
+            start=Waypoint(tcp),
+            goal=Waypoint(tcp),
+            obstacles=(),
+            force=(scale * factor, 0.0, 0.0),
+        )
+        candidate = Candidate(replace(composition, index=1), q_start=(q,), q_goal=(q,))
+        verdict = StaticStage().evaluate([candidate], task, Context())[0]
+        assert verdict.passed is passes, verdict.reason
+        if not passes:
+            assert verdict.reason.startswith("static: joint ")
+            assert "> 80 N m at the start" in verdict.reason
+
+
+def test_static_keeps_only_the_solutions_that_hold(library):
+    composition, robot, q, scale = _horizontal_arm(library)
+    light = np.array([0.3, 2.0, 1.0])  # another configuration, with other levers
+    task = replace(Task.default(), obstacles=(), force=(scale, 0.0, 0.0))
+    taus = [np.max(np.abs(robot.static_torques(x, task.force)) / robot.effort) for x in (q, light)]
+    candidate = Candidate(replace(composition, index=1), q_start=(q, light), q_goal=(q,))
+    verdict = StaticStage().evaluate([candidate], task, Context())[0]
+    assert verdict.passed
+    assert len(verdict.candidate.q_start) == sum(t <= 1 + 1e-9 for t in taus)
+
+
+def test_path_torque_is_certified_between_samples(library):
+    """J1 swings a horizontal arm through q1 = 0, where a force along x loads it most: the
+    samples of a coarse dt all hold, the peak between them does not."""
+    robot = Robot.from_composition(parse_composition("B-J1-L1-EE1", library))
+    peak = abs(robot.static_torques(np.zeros(2), [1.0, 0.0, 0.0])[0])
+    task = replace(Task.default(), obstacles=(), force=(80.5 / peak, 0.0, 0.0))
+    path = JointPath.cubic([-1.0, 0.0], [1.0, 0.0])
+    coarse = 0.4
+    sampled = [abs(robot.static_torques(q, task.force)[0]) for q in path.at(sample_times(coarse))]
+    assert max(sampled) < 80  # a sampled test would pass
+    ok, reason, _ = check_path(robot, task, path, coarse)
+    assert not ok and "joint 1" in reason
+    gentle = replace(task, force=(75.0 / peak, 0.0, 0.0))
+    assert check_path(robot, gentle, path, coarse)[0]
+
+
+def test_path_stage_uses_the_cubic_between_solutions(library):
+    composition = parse_composition("B-J1-L1-EE1", library)
+    task = replace(Task.default(), obstacles=(), force=(10.0, 0.0, 0.0))
+    candidate = Candidate(
+        replace(composition, index=1),
+        q_start=(np.array([-1.0, 0.0]),),
+        q_goal=(np.array([1.0, 0.5]),),
+    )
+    verdict = PathStage().evaluate([candidate], task, Context())[0]
+    assert verdict.passed
+    path = verdict.candidate.path
+    assert np.allclose(path.at([0.5])[0], [0.0, 0.25])  # s(0.5) = 0.5
+    heavy = replace(task, force=(200.0, 0.0, 0.0))
+    failed = PathStage().evaluate([candidate], heavy, Context())[0]
+    assert not failed.passed and failed.reason.startswith("path: joint")
+
+
+@pytest.mark.parametrize("t", [0.0, 0.25, 0.5, 1.0])
+def test_cubic_has_zero_end_velocities(t):
+    path = JointPath.cubic([0.0, 1.0], [2.0, -1.0])
+    h = 1e-6
+    if t in (0.0, 1.0):
+        speed = (path.at([min(1, t + h)]) - path.at([max(0, t - h)]))[0] / h
+        assert np.allclose(speed, 0, atol=1e-5)
+    assert np.all(path.at([t])[0] >= [0.0, -1.0]) and np.all(path.at([t])[0] <= [2.0, 1.0])

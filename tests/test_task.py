@@ -1,0 +1,104 @@
+"""Task files: the built-in task, frames, and one clear error per problem."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from synth.exceptions import TaskError
+from synth.task import Task, default_task_text
+
+
+def test_default_task_is_the_papers():
+    task = Task.default()
+    assert task.start.position == (1.5, 1.5, 2.0) and task.goal.position == (-2.0, -1.2, 0.6)
+    assert task.force == (0.0, 0.0, -50.0)
+    assert [(o.center, o.radius) for o in task.obstacles] == [
+        ((0.5, 0.2, 1.3), 0.3),
+        ((-1.2, 2.1, 0.8), 0.35),
+    ]
+    assert task.dt == 0.004 and task.steps == 251
+    assert (task.min_dof, task.max_dof) == (2, 6)
+    assert task.is_default()
+
+
+def test_written_task_round_trips(tmp_path):
+    path = tmp_path / "task.toml"
+    path.write_text(default_task_text())
+    assert Task.load(path) == Task.default()
+
+
+def test_base_frame_conversion():
+    text = (
+        default_task_text()
+        .replace(
+            "rpy = [0.0, 0.0, 0.0]             # base orientation",
+            "rpy = [0.0, 0.0, 1.5707963267948966]  #",
+        )
+        .replace("position = [0.0, 0.0, 0.0]        # P_b", "position = [1.0, 0.0, 0.5]  #")
+    )
+    task = Task.from_toml(text)
+    start = task.target(task.start).position
+    # world (1.5, 1.5, 2.0) minus (1, 0, 0.5) = (0.5, 1.5, 1.5), turned by -90 deg about z.
+    assert np.allclose(start, [1.5, -0.5, 1.5])
+    force, _, _ = task.load_base
+    assert np.allclose(force, [0, 0, -50])
+    assert not task.is_default()
+
+
+def test_box_obstacle_is_enclosed_by_its_smallest_sphere():
+    text = (
+        default_task_text()
+        + '\n[[obstacles]]\ntype = "box"\ncenter = [3, 3, 3]\nsize = [0.2, 0.4, 0.4]\n'
+    )
+    box = Task.from_toml(text).obstacles[-1]
+    assert box.center == (3, 3, 3) and box.radius == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize(
+    ("change", "field", "phrase"),
+    [
+        (("[path]", "[path]\nspeed = 2"), "path.speed", "unknown key; valid keys: dt"),
+        (("dt = 0.004", 'dt = "fast"'), "path.dt", "must be a number"),
+        (("dt = 0.004", "dt = nan"), "path.dt", "must be a finite number"),
+        (("dt = 0.004", "dt = -0.1"), "path.dt", "must be > 0"),
+        (("radius = 0.3", "radius = -0.3"), "obstacles[0].radius", "must be >= 0"),
+        (("center = [0.5, 0.2, 1.3]", "center = [0.5, 0.2]"), "obstacles[0].center", "list of 3"),
+        (
+            ("center = [0.5, 0.2, 1.3]", "center = [1.5, 1.5, 2.0]"),
+            "start.position",
+            "lies inside obstacles[0]",
+        ),
+        (("min = 2", "min = 7"), "dof.max", "must be >= dof.min"),
+        (('method = "both"', 'method = "astar"'), "planner.method", "valid: proposed, rrt, both"),
+        (("seeds = 8 ", "seeds = 0 "), "ik.seeds", "must be >= 1"),
+        (("seed = 0 ", "seed = 1.5 "), "seed", "must be an integer"),
+        (("[goal]", "[goal]\nheading = 1"), "goal.heading", "unknown key"),
+        (("[start]", "[begin]"), "begin", "unknown key"),
+        (("force = [0.0, 0.0, -50.0]", "force = [0.0, 0.0, inf]"), "payload.force[2]", "finite"),
+        (
+            ("module_gravity = false", "module_gravity = 1"),
+            "payload.module_gravity",
+            "true or false",
+        ),
+    ],
+)
+def test_task_errors_name_the_field(change, field, phrase):
+    old, new = change
+    text = default_task_text()
+    assert old in text
+    with pytest.raises(TaskError) as info:
+        Task.from_toml(text.replace(old, new, 1), source="task.toml")
+    message = str(info.value)
+    assert message.startswith(f"task.toml: {field}:"), message
+    assert phrase in message, message
+    assert info.value.field == field
+
+
+def test_malformed_toml_and_missing_file(tmp_path):
+    with pytest.raises(TaskError, match="malformed TOML"):
+        Task.from_toml("[start\nposition = 1")
+    with pytest.raises(TaskError, match="cannot read the task file"):
+        Task.load(tmp_path / "missing.toml")
+    with pytest.raises(TaskError, match="start: is required"):
+        Task.from_toml("[goal]\nposition = [1, 0, 0]")
