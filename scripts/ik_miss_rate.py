@@ -1,10 +1,10 @@
-"""Measure the IK screen's misses on the paper's task: how many compositions rejected as
-unreachable does a far more exhaustive search reach?
+"""Measure the IK's misses on the paper's task: how many compositions rejected as unreachable
+(kinematics) or as overloaded (static) does a far more exhaustive search accept?
 
-Takes a seeded sample of the compositions the kinematics stage rejects, and runs the
-Pinocchio solver (the other implementation) on each from many more seeds (default 256 per
-target, against the screen's 8) at the target the screen failed. A composition the
-exhaustive search reaches at both targets is a miss.
+Takes seeded samples of the compositions each stage rejects and runs the Pinocchio solver
+(the other IK implementation) on each from many more seeds (default 256 per target, against
+the screen's 8). A kinematics miss reaches both targets; a static miss has, at both
+targets, a solution whose torques hold the payload.
 """
 
 from __future__ import annotations
@@ -18,7 +18,9 @@ from synth.composition import Enumeration
 from synth.ik import draw_seeds, solve
 from synth.library import load_library
 from synth.robot import Robot
-from synth.stages import Candidate, Context, KinematicsStage, ReachStage
+from synth.stages import Candidate, Context, KinematicsStage, ReachStage, StaticStage
+from synth.stages.base import LIMIT_RTOL
+from synth.stages.static import holding_torques
 from synth.task import Task
 
 
@@ -27,6 +29,9 @@ def main() -> None:
     parser.add_argument("--sample", type=int, default=300, help="rejected compositions to retry")
     parser.add_argument("--seeds", type=int, default=256, help="seeds per target in the retry")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument(
+        "--static-sample", type=int, default=100, help="static rejections to retry (0: none)"
+    )
     args = parser.parse_args()
     task = Task.default()
     enumeration = Enumeration(load_library(), task.min_dof, task.max_dof)
@@ -73,6 +78,44 @@ def main() -> None:
     )
     for name in misses:
         print(f"  missed: {name}")
+    if args.static_sample:
+        kept = [v.candidate for v in verdicts if v.passed]
+        static = StaticStage().evaluate(kept, task, context)
+        overloaded = [v.candidate.composition for v in static if not v.passed]
+        count = min(args.static_sample, len(overloaded))
+        picks = sorted(rng.choice(len(overloaded), count, replace=False))
+        held = []
+        started = time.perf_counter()
+        for composition in (overloaded[i] for i in picks):
+            robot = Robot.from_composition(composition)
+            both = True
+            for waypoint in (task.start, task.goal):
+                seeds = draw_seeds(robot.lower, robot.upper, args.seeds, rng)
+                solutions = solve(
+                    robot,
+                    task.target(waypoint),
+                    task.ik_settings(waypoint),
+                    seeds=seeds,
+                    max_solutions=args.seeds,
+                )
+                limit = robot.effort * (1 + LIMIT_RTOL)
+                if not any(
+                    np.all(np.abs(holding_torques(robot, task, q)) <= limit) for q in solutions
+                ):
+                    both = False
+                    break
+            if both:
+                held.append(composition.name)
+        print(
+            f"static: {len(overloaded)} rejected as overloaded; retried {count} with up to "
+            f"{args.seeds} solutions per target, {time.perf_counter() - started:.1f} s"
+        )
+        print(
+            f"static misses: {len(held)} of {count} = {100 * len(held) / max(1, count):.2f} % "
+            f"(95 % upper bound {100 * _upper(len(held), max(1, count)):.2f} %)"
+        )
+        for name in held:
+            print(f"  missed: {name}")
 
 
 def _upper(k: int, n: int) -> float:

@@ -216,22 +216,21 @@ class CollisionModel:
         """
         robot, composition = self.robot, self.robot.composition
         assert composition is not None
-        lengths = np.array([m.length for m in composition.modules])
-        joint_module = [k for k, m in enumerate(composition.modules) if m.joint is not None]
-        carrier = [robot.model.frames[b.frame_id].parentJoint for b in robot.bodies]
+        reach = np.concatenate([[0.0], np.cumsum([m.length for m in composition.modules])])
+        joint_module = np.array([k for k, m in enumerate(composition.modules) if m.joint])
+        carrier = np.array([robot.model.frames[b.frame_id].parentJoint for b in robot.bodies])
         carrier[-1] = robot.model.frames[robot.tcp_frame].parentJoint  # the TCP sphere
-        W = np.zeros((len(self.pairs), robot.nq))
-        for k, (b, other) in enumerate(self.pairs):
-            first = 0 if other >= 0 else carrier[b]  # pin joint ids: q index = id - 1
-            body = b if other >= 0 else -1 - other
-            last = carrier[body]
-            for j in range(first, last):  # q indices of pin joints first+1 .. last
-                if robot.prismatic[j]:
-                    W[k, j] = 1.0
-                else:
-                    module = self.bodies[body].module
-                    W[k, j] = lengths[joint_module[j] : module + 1].sum() + self.bodies[body].radius
-        return W
+        module = np.array([b.module for b in self.bodies])
+        radius = np.array([b.radius for b in self.bodies])
+        # R[b, j]: the distance bound from joint j to body b (used only where j moves b).
+        R = reach[module + 1][:, None] - reach[joint_module][None, :] + radius[:, None]
+        R = np.where(robot.prismatic[None, :], 1.0, R)
+        pairs = np.array(self.pairs, dtype=int).reshape(-1, 2)
+        moved = np.where(pairs[:, 1] >= 0, pairs[:, 0], -1 - pairs[:, 1])  # the body that moves
+        first = np.where(pairs[:, 1] >= 0, 0, carrier[pairs[:, 0]])  # pin joint ids: q = id - 1
+        j = np.arange(robot.nq)[None, :]
+        acting = (j >= first[:, None]) & (j < carrier[moved][:, None])
+        return np.where(acting, R[moved], 0.0)
 
     # ---------------------------------------------------------------- distances
 
@@ -266,6 +265,22 @@ class CollisionModel:
             np.asarray(q, dtype=float),
         )
         return float(self._every_data.distanceResults[k].min_distance)
+
+    def closest_along(self, Q: np.ndarray) -> np.ndarray:
+        """:meth:`closest` for each configuration of Q (m, nq) [m], shape (m,)."""
+        if not self.pairs:
+            return np.full(len(Q), np.inf)
+        model, data, every, every_data = (
+            self.robot.model,
+            self.robot.data,
+            self._every,
+            self._every_data,
+        )
+        results = every_data.distanceResults
+        out = np.empty(len(Q))
+        for k, q in enumerate(Q):
+            out[k] = results[pin.computeDistances(model, data, every, every_data, q)].min_distance
+        return out
 
     def distances(self, q: npt.ArrayLike) -> np.ndarray:
         """Signed distance of every pair of :attr:`pairs` at q [m], shape (n_pairs,)."""

@@ -84,8 +84,15 @@ def plan_avoiding(
     q_start: np.ndarray,
     q_goal: np.ndarray,
     rng: np.random.Generator,
+    *,
+    direct_holds: bool = False,
 ) -> PlanResult:
-    """The paper's planner from q_start to q_goal (both verified IK solutions)."""
+    """The paper's planner from q_start to q_goal (both verified IK solutions).
+
+    Args:
+        direct_holds: The cubic path from q_start to q_goal is known to hold the torques
+            (the path stage checked it), so it is not checked again.
+    """
     settings = task.planner
     goal = task.target(task.goal).position
     ik = task.ik_settings(task.goal)
@@ -96,18 +103,19 @@ def plan_avoiding(
     while True:
         current = waypoints[-1]
         segment = JointPath.cubic(current, q_goal)
-        ok, reason, _ = check_path(robot, task, segment, task.dt)
-        if not ok:
-            return PlanResult(
-                False,
-                f"segment {len(waypoints)} to the goal: {reason}",
-                None,
-                np.array(points).reshape(-1, 3),
-                evaluations=evaluations,
-            )
         check = collisions.check_path(segment, task.dt)
         evaluations += check.samples
         if check.free:
+            if not (direct_holds and len(waypoints) == 1):
+                ok, reason, _ = check_path(robot, task, segment, task.dt)
+                if not ok:
+                    return PlanResult(
+                        False,
+                        f"segment {len(waypoints)} to the goal: {reason}",
+                        None,
+                        np.array(points).reshape(-1, 3),
+                        evaluations=evaluations,
+                    )
             waypoints.append(np.asarray(q_goal, dtype=float))
             return PlanResult(
                 True,

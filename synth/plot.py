@@ -59,6 +59,25 @@ def _draw_robot(ax: Any, robot: Any, q: np.ndarray, T: np.ndarray, alpha: float)
     ax.scatter(*tcp, color="tab:green", s=18, alpha=alpha)
 
 
+def _equal_axes(
+    ax: Any, trace: np.ndarray, robot: Any, Q: np.ndarray, T: np.ndarray, task: dict[str, Any]
+) -> None:
+    """The same scale on x, y and z, so that spheres look round."""
+    points = [trace, T[:3, 3][None]]
+    for q in Q[:: max(1, len(Q) // 5)]:
+        points.append(robot.segments(q).reshape(-1, 3) @ T[:3, :3].T + T[:3, 3])
+    for obstacle in task["obstacles"]:
+        c, r = np.asarray(obstacle["center"]), obstacle["radius"]
+        points.append(np.stack([c - r, c + r]))
+    cloud = np.vstack(points)
+    middle = (cloud.max(axis=0) + cloud.min(axis=0)) / 2
+    half = float((cloud.max(axis=0) - cloud.min(axis=0)).max()) / 2
+    ax.set_xlim(middle[0] - half, middle[0] + half)
+    ax.set_ylim(middle[1] - half, middle[1] + half)
+    ax.set_zlim(middle[2] - half, middle[2] + half)
+    ax.set_box_aspect((1, 1, 1))
+
+
 def plot_paths(folder: Path | str, name: str, output: Path | str) -> None:
     """Draw a survivor's path for each planner that found one (the Fig. 4 analogue): the TCP
     trace, the robot at a few times, the obstacles, start and goal, and the TS-RRT tree."""
@@ -71,9 +90,10 @@ def plot_paths(folder: Path | str, name: str, output: Path | str) -> None:
     task = summary["task"]
     robot = _robot(folder, name, summary)
     T = np.asarray(document["T_world_base"])
+    planner = document.get("obstacles", {})
     panels = [
         (
-            "proposed planner" if "obstacles" in document else "obstacle-free path",
+            "proposed planner" if planner else "obstacle-free path",
             document["path"]["waypoints"],
             None,
         )
@@ -92,6 +112,9 @@ def plot_paths(folder: Path | str, name: str, output: Path | str) -> None:
             for parent, child in tree["edges"]:
                 ax.plot(*points[[parent, child]].T, color="tab:blue", linewidth=0.6, alpha=0.6)
         ax.plot(*trace.T, color="tab:red", linewidth=2, label="TCP path")
+        if index == 0 and planner.get("intermediate_points"):
+            via = np.asarray(planner["intermediate_points"])
+            ax.scatter(*via.T, color="tab:purple", marker="^", s=40, label="intermediate point")
         for k in np.linspace(0, len(Q) - 1, 5).astype(int):
             _draw_robot(ax, robot, Q[k], T, alpha=0.25 + 0.75 * k / max(1, len(Q) - 1))
         for obstacle in task["obstacles"]:
@@ -101,7 +124,7 @@ def plot_paths(folder: Path | str, name: str, output: Path | str) -> None:
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_zlabel("z [m]")
-        ax.set_box_aspect((1, 1, 1))
+        _equal_axes(ax, trace, robot, Q, T, task)
         ax.set_title(f"({'ab'[index]}) {title}")
         ax.legend(loc="upper left", fontsize=8)
     figure.suptitle(name, fontsize=10)

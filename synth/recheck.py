@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yourdfpy
 
 from synth.exceptions import ResultsError
 from synth.path import JointPath, sample_times
@@ -74,6 +73,8 @@ class UrdfKinematics:
     """Forward kinematics over yourdfpy's parsed joints, vectorised over configurations."""
 
     def __init__(self, urdf_text: str):
+        import yourdfpy  # it imports trimesh and scipy: only when a re-check runs
+
         self.urdf = yourdfpy.URDF.load(
             io.StringIO(urdf_text), load_meshes=False, build_collision_scene_graph=False
         )

@@ -4,9 +4,9 @@ Samples are drawn uniformly in the ball around the base whose radius is the chai
 length (the goal with probability ``rrt_goal_bias``); the tree grows from its nearest node by
 at most ``rrt_step`` [m]; IK maps the new point to joint space from the parent's joint
 positions; the joint-space segment from the parent must hold limits and torques and be
-certified free by the same collision model. The tree is done when a node within one step of
-the goal connects to it, and fails when it holds ``rrt_max_nodes`` nodes or has drawn
-``rrt_max_samples`` samples.
+certified free by the same collision model (lazily: see :func:`ts_rrt`). The tree is done when
+a node within one step of the goal connects to it, and fails when it holds ``rrt_max_nodes``
+nodes or has drawn ``rrt_max_samples`` samples.
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ from synth.ik import Target, solve_from
 from synth.path import JointPath
 from synth.planner import PlanResult, segment_ok
 from synth.robot import Robot
+from synth.stages.base import LIMIT_RTOL
+from synth.stages.static import holding_torques
 from synth.task import Task
 
 SEGMENT_DT = 1.0
@@ -31,6 +33,63 @@ def sample_ball(rng: np.random.Generator, center: np.ndarray, radius: float) -> 
     return center + direction * radius * rng.random() ** (1.0 / 3.0)
 
 
+class _Tree:
+    """A tree of task-space nodes with their configurations; pruned subtrees leave it."""
+
+    def __init__(self, capacity: int):
+        self.points = np.empty((capacity, 3))
+        self.configurations: list[np.ndarray] = []
+        self.parents: list[int] = []
+        self.children: list[list[int]] = []
+        self.alive = np.zeros(capacity, dtype=bool)
+        self.certified: set[int] = set()  # nodes whose edge from their parent is certified
+
+    @property
+    def size(self) -> int:
+        return int(self.alive.sum())
+
+    def add(self, point: np.ndarray, q: np.ndarray, parent: int) -> int:
+        node = len(self.configurations)
+        if node == len(self.points):  # pruned nodes keep their slots: grow
+            self.points = np.vstack([self.points, np.empty_like(self.points)])
+            self.alive = np.concatenate([self.alive, np.zeros_like(self.alive)])
+        self.points[node] = point
+        self.configurations.append(q)
+        self.parents.append(parent)
+        self.children.append([])
+        self.alive[node] = True
+        if parent >= 0:
+            self.children[parent].append(node)
+        return node
+
+    def nearest(self, point: np.ndarray) -> int:
+        d = np.sum((self.points[: len(self.configurations)] - point) ** 2, axis=1)
+        d[~self.alive[: len(self.configurations)]] = np.inf
+        return int(np.argmin(d))
+
+    def branch(self, node: int) -> list[int]:
+        """The nodes from the root to ``node``."""
+        nodes = []
+        while node >= 0:
+            nodes.append(node)
+            node = self.parents[node]
+        return nodes[::-1]
+
+    def prune(self, node: int) -> None:
+        """Remove ``node`` and everything below it."""
+        stack = [node]
+        while stack:
+            n = stack.pop()
+            self.alive[n] = False
+            stack.extend(self.children[n])
+        parent = self.parents[node]
+        if parent >= 0:
+            self.children[parent].remove(node)
+
+    def edges(self) -> tuple[tuple[int, int], ...]:
+        return tuple((p, c) for c, p in enumerate(self.parents) if p >= 0 and self.alive[c])
+
+
 def ts_rrt(
     robot: Robot,
     collisions: CollisionModel,
@@ -38,73 +97,82 @@ def ts_rrt(
     q_start: np.ndarray,
     rng: np.random.Generator,
 ) -> PlanResult:
-    """Grow a TS-RRT from q_start to the task's goal."""
+    """Grow a TS-RRT from q_start to the task's goal.
+
+    As in the paper, each new configuration is checked (collision-free, torques within the
+    limits) when it joins the tree; the joint-space edges are certified lazily, only those on
+    a branch that reaches the goal, and a branch whose edge fails loses the subtree below it.
+    """
     settings = task.planner
     assert robot.composition is not None
     goal = task.target(task.goal).position
     ik = task.ik_settings(task.goal)
     radius = robot.composition.reach_length
-    tree = np.empty((settings.rrt_max_nodes + 1, 3))  # node positions, for nearest neighbours
-    points = [robot.tcp_position(q_start)]
-    tree[0] = points[0]
-    configurations = [np.asarray(q_start, dtype=float)]
-    parents = [-1]
-    evaluations = 0
-    attempts, max_attempts = 0, settings.rrt_max_samples
-    goal_node = -1
-    while len(points) < settings.rrt_max_nodes and attempts < max_attempts:
+    tree = _Tree(settings.rrt_max_nodes + 2)
+    tree.add(robot.tcp_position(q_start), np.asarray(q_start, dtype=float), -1)
+    evaluations, attempts, goal_node = 0, 0, -1
+    while tree.size < settings.rrt_max_nodes and attempts < settings.rrt_max_samples:
         attempts += 1
         sample = (
             goal if rng.random() < settings.rrt_goal_bias else sample_ball(rng, np.zeros(3), radius)
         )
-        nodes = tree[: len(points)]
-        near = int(np.argmin(np.sum((nodes - sample) ** 2, axis=1)))
-        step = sample - nodes[near]
+        near = tree.nearest(sample)
+        step = sample - tree.points[near]
         distance = float(np.linalg.norm(step))
         if distance < 1e-9:
             continue
-        p_new = nodes[near] + step * min(1.0, settings.rrt_step / distance)
-        q_new, _, _, ok = solve_from(robot, Target(p_new), configurations[near], ik)
-        if not ok:
+        p_new = tree.points[near] + step * min(1.0, settings.rrt_step / distance)
+        q_new, _, _, ok = solve_from(robot, Target(p_new), tree.configurations[near], ik)
+        evaluations += 1
+        if not ok or not _configuration_ok(robot, collisions, task, q_new):
             continue
-        fine, _, n = _edge(robot, collisions, task, configurations[near], q_new)
+        new = tree.add(robot.tcp_position(q_new), q_new, near)
+        if float(np.linalg.norm(tree.points[new] - goal)) > settings.rrt_step:
+            continue
+        q_goal, _, _, ok = solve_from(robot, Target(goal), q_new, ik)
+        evaluations += 1
+        if not ok or not _configuration_ok(robot, collisions, task, q_goal):
+            continue
+        end = tree.add(robot.tcp_position(q_goal), q_goal, new)
+        failed, n = _first_failing_edge(robot, collisions, task, tree, end)
         evaluations += n
-        if not fine:
-            continue
-        points.append(robot.tcp_position(q_new))
-        tree[len(points) - 1] = points[-1]
-        configurations.append(q_new)
-        parents.append(near)
-        if float(np.linalg.norm(points[-1] - goal)) <= settings.rrt_step:
-            q_goal, _, _, ok = solve_from(robot, Target(goal), q_new, ik)
-            if ok:
-                fine, _, n = _edge(robot, collisions, task, q_new, q_goal)
-                evaluations += n
-                if fine:
-                    points.append(robot.tcp_position(q_goal))
-                    configurations.append(q_goal)
-                    parents.append(len(points) - 2)
-                    goal_node = len(points) - 1
-                    break
-    edges = tuple((p, c) for c, p in enumerate(parents) if p >= 0)
-    cloud = np.asarray(points)
+        if failed < 0:
+            goal_node = end
+            break
+        tree.prune(failed)
+    cloud = tree.points[: len(tree.configurations)]
     if goal_node < 0:
         why = (
             f"no path within {settings.rrt_max_nodes} nodes"
-            if len(points) >= settings.rrt_max_nodes
-            else f"no path after {attempts} samples ({len(points)} nodes)"
+            if tree.size >= settings.rrt_max_nodes
+            else f"no path after {attempts} samples ({tree.size} nodes)"
         )
-        return PlanResult(False, why, None, cloud, edges, evaluations)
-    chain = []
-    node = goal_node
-    while node >= 0:
-        chain.append(configurations[node])
-        node = parents[node]
-    return PlanResult(True, "", JointPath(np.array(chain[::-1])), cloud, edges, evaluations)
+        return PlanResult(False, why, None, cloud, tree.edges(), evaluations)
+    chain = [tree.configurations[n] for n in tree.branch(goal_node)]
+    return PlanResult(True, "", JointPath(np.array(chain)), cloud, tree.edges(), evaluations)
 
 
-def _edge(
-    robot: Robot, collisions: CollisionModel, task: Task, q0: np.ndarray, q1: np.ndarray
-) -> tuple[bool, str, int]:
-    """One tree edge: the cubic segment q0 -> q1, limits, torques and certified free."""
-    return segment_ok(robot, collisions, task, JointPath.cubic(q0, q1), SEGMENT_DT)
+def _configuration_ok(robot: Robot, collisions: CollisionModel, task: Task, q: np.ndarray) -> bool:
+    """A new node: collision-free, and the joints hold the payload."""
+    if collisions.first_contact(q) is not None:
+        return False
+    return bool(np.all(np.abs(holding_torques(robot, task, q)) <= robot.effort * (1 + LIMIT_RTOL)))
+
+
+def _first_failing_edge(
+    robot: Robot, collisions: CollisionModel, task: Task, tree: _Tree, end: int
+) -> tuple[int, int]:
+    """(the child node of the first edge from the root to ``end`` that fails, or -1;
+    evaluations)."""
+    evaluations = 0
+    for node in tree.branch(end)[1:]:
+        if node in tree.certified:
+            continue
+        parent = tree.parents[node]
+        segment = JointPath.cubic(tree.configurations[parent], tree.configurations[node])
+        ok, _, n = segment_ok(robot, collisions, task, segment, SEGMENT_DT)
+        evaluations += n + 2
+        if not ok:
+            return node, evaluations
+        tree.certified.add(node)
+    return -1, evaluations

@@ -96,7 +96,7 @@ def verify_path(
     peak_torque = float(np.max(torque_ratio(fine_torques(robot, task, Q), robot.effort)))
     if peak_torque > 1.0 + LIMIT_RTOL:
         problem = problem or f"a joint needs {peak_torque:.6f} times its torque limit"
-    clearance = np.array([collisions.closest(q) for q in Q])
+    clearance = collisions.closest_along(Q)
     lowest = float(clearance.min())
     if lowest <= 0.0:
         k = int(np.argmin(clearance))
@@ -119,12 +119,15 @@ def verify_path(
 
 def start_pair(
     candidate: Candidate, robot: Robot, collisions: CollisionModel, task: Task
-) -> tuple[np.ndarray, np.ndarray] | str:
-    """The (start, goal) IK solution pair both planners start from, or why there is none.
+) -> tuple[np.ndarray, np.ndarray, bool] | str:
+    """(q_start, q_goal, whether their cubic path holds the torques) for both planners, or
+    why there is no such pair.
 
     The pairs go closest first (as in the path stage); the first whose two configurations
     are collision-free and whose cubic path holds the torques is taken, else the first
-    collision-free one (the planner's via points may still hold them).
+    collision-free one (the planner's via points may still hold them). The path stage tried
+    the pairs in the same order and stopped at the first that holds, so the pairs before its
+    choice are known not to hold and are not checked again.
     """
     contacts: dict[int, Any] = {}
 
@@ -136,14 +139,17 @@ def start_pair(
     assert candidate.path is not None
     chosen = candidate.path.waypoints[0], candidate.path.waypoints[-1]
     fallback = None
+    before_choice = True
     for q_s, q_g in solution_pairs(candidate.q_start, candidate.q_goal):
+        own = np.array_equal(q_s, chosen[0]) and np.array_equal(q_g, chosen[1])
+        before_choice = before_choice and not own
         if contact(q_s) is not None or contact(q_g) is not None:
             continue
-        if np.array_equal(q_s, chosen[0]) and np.array_equal(q_g, chosen[1]):
-            return q_s, q_g  # the path stage's own pair: its cubic path holds
-        if check_path(robot, task, JointPath.cubic(q_s, q_g), task.dt)[0]:
-            return q_s, q_g
-        fallback = fallback or (q_s, q_g)
+        if own:
+            return q_s, q_g, True  # the path stage's own pair: its cubic path holds
+        if not before_choice and check_path(robot, task, JointPath.cubic(q_s, q_g), task.dt)[0]:
+            return q_s, q_g, True
+        fallback = fallback or (q_s, q_g, False)
     if fallback is not None:
         return fallback
     for label, solutions in (("start", candidate.q_start), ("goal", candidate.q_goal)):
@@ -184,14 +190,16 @@ class ObstaclesStage(PerCandidateStage):
                 f"{label}: {ends}",
                 candidate.but(data={self.name: {"planner": self.planner}}),
             )
-        q_start, q_goal = ends
+        q_start, q_goal, holds = ends
         rng = seed_rng(task.seed, f"{candidate.name}:{self.planner}")
         started = time.perf_counter()
         result: PlanResult
         if self.planner == "rrt":
             result = ts_rrt(robot, collisions, task, q_start, rng)
         else:
-            result = plan_avoiding(robot, collisions, task, q_start, q_goal, rng)
+            result = plan_avoiding(
+                robot, collisions, task, q_start, q_goal, rng, direct_holds=holds
+            )
         seconds = time.perf_counter() - started
         T = task.T_world_base
         world = (result.points @ T[:3, :3].T + T[:3, 3]) if len(result.points) else result.points

@@ -99,6 +99,12 @@ class TorqueCertifier:
         """Rows whose torques exceed the limits, shape (k,)."""
         return np.any(np.abs(tau) > self.limit, axis=1)
 
+    def _levers(self, Q: np.ndarray) -> np.ndarray:
+        """TCP levers (k, nq) [m] of revolute joints (prismatic entries are not used)."""
+        if len(Q) <= 8 or self.chain is None:  # Pinocchio is quicker for a few
+            return np.array([self.robot.levers(q) for q in Q]).reshape(Q.shape)
+        return self.chain.levers(Q.T).T
+
     def holds(
         self, tau0: np.ndarray, tau1: np.ndarray, q0: np.ndarray, q1: np.ndarray
     ) -> np.ndarray:
@@ -109,10 +115,8 @@ class TorqueCertifier:
         L = np.broadcast_to(self.L, dq.shape)
         ok = np.all((ends + self.bound(dq, L, L)) / 2.0 <= self.limit, axis=1)
         redo = np.flatnonzero(~ok)
-        if len(redo) and self.chain is not None:
-            lever0 = self.chain.levers(q0[redo].T).T
-            lever1 = self.chain.levers(q1[redo].T).T
-            b = self.bound(dq[redo], lever0, lever1)
+        if len(redo):
+            b = self.bound(dq[redo], self._levers(q0[redo]), self._levers(q1[redo]))
             ok[redo] = np.all((ends[redo] + b) / 2.0 <= self.limit, axis=1)
         return ok
 
