@@ -134,3 +134,30 @@ def test_cubic_has_zero_end_velocities(t):
         speed = (path.at([min(1, t + h)]) - path.at([max(0, t - h)]))[0] / h
         assert np.allclose(speed, 0, atol=1e-5)
     assert np.all(path.at([t])[0] >= [0.0, -1.0]) and np.all(path.at([t])[0] <= [2.0, 1.0])
+
+
+def test_static_relieves_an_overloaded_redundant_arm(library):
+    """A 6-DOF arm whose IK solution is overloaded at the goal has other configurations that
+    hold the payload: the null-space descent finds one, at the target, within the limits."""
+    from synth.ik import solve
+    from synth.stages.static import holding_torques
+
+    task = Task.default()
+    composition = Enumeration(library).parse("B-J1-L1-J1-L1-J1-L1-J1-L1-J1-L1-EE1")
+    robot = Robot.from_composition(composition)
+    target = task.target(task.goal)
+    solutions = solve(robot, target, task.ik, rng=np.random.default_rng(0), max_solutions=16)
+    loads = [np.max(np.abs(holding_torques(robot, task, q)) / robot.effort) for q in solutions]
+    over = [(load, q) for load, q in zip(loads, solutions, strict=True) if load > 1.0]
+    assert over  # the stage is given only a solution that does not hold
+    overloaded = min(over, key=lambda item: item[0])[1]
+    start = solve(robot, task.target(task.start), task.ik, rng=np.random.default_rng(1))
+    held = [q for q in start if np.all(np.abs(holding_torques(robot, task, q)) <= robot.effort)]
+    candidate = Candidate(composition, q_start=(held[0],), q_goal=(overloaded,))
+    verdict = StaticStage().evaluate([candidate], task, Context())[0]
+    assert verdict.passed, verdict.reason
+    (relieved,) = verdict.candidate.q_goal
+    assert np.linalg.norm(robot.tcp_position(relieved) - target.position) <= 1e-4
+    assert robot.within_limits(relieved)
+    assert np.all(np.abs(holding_torques(robot, task, relieved)) <= robot.effort * (1 + 1e-9))
+    assert verdict.candidate.data["static_relieved"] == 1
