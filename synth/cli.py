@@ -287,7 +287,11 @@ def check(
     failed = [r for r in reports if not r.ok]
     for r in reports:
         typer.echo(r.describe())
-    typer.echo(f"{len(reports) - len(failed)} of {len(reports)} survivor(s) pass the re-check")
+    survivors = len({r.name for r in reports})
+    typer.echo(
+        f"{len(reports) - len(failed)} of {len(reports)} path(s) of {survivors} survivor(s) "
+        "pass the re-check"
+    )
     if failed:
         raise typer.Exit(1)
 

@@ -209,7 +209,7 @@ class ObstaclesStage(PerCandidateStage):
             "evaluations": result.evaluations,
         }
         if self.planner == "rrt":
-            found["nodes"] = len(result.points)
+            found["nodes"] = len(result.edges) + 1  # the tree (pruned branches left it)
         else:
             found["intermediate_points"] = world.tolist()
         if not result.ok:
