@@ -21,6 +21,7 @@ import multiprocessing.connection
 import os
 import signal
 import traceback
+from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -193,17 +194,17 @@ class Scheduler:
         return self.queues[busiest].pop() if self.queues[busiest] else None
 
 
-class Executor:
+class Executor(ABC):
     """Runs the stages one after the other; subclasses say where units are evaluated."""
 
     workers = 1
 
+    @abstractmethod
     def run(self, position: int, scheduler: Scheduler) -> Iterator[tuple[int, Outcome]]:
         """(worker, outcome) for every unit of the stage, as they finish."""
-        raise NotImplementedError
 
-    def close(self) -> None:
-        pass
+    def close(self) -> None:  # noqa: B027 - nothing to release by default
+        """Release the workers."""
 
 
 class InProcessExecutor(Executor):

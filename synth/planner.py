@@ -100,6 +100,12 @@ def plan_avoiding(
     waypoints = [np.asarray(q_start, dtype=float)]
     points: list[np.ndarray] = []
     evaluations = 0
+
+    def fail(reason: str) -> PlanResult:
+        return PlanResult(
+            False, reason, None, np.array(points).reshape(-1, 3), evaluations=evaluations
+        )
+
     while True:
         current = waypoints[-1]
         segment = JointPath.cubic(current, q_goal)
@@ -109,13 +115,7 @@ def plan_avoiding(
             if not (direct_holds and len(waypoints) == 1):
                 ok, reason, _ = check_path(robot, task, segment, task.dt)
                 if not ok:
-                    return PlanResult(
-                        False,
-                        f"segment {len(waypoints)} to the goal: {reason}",
-                        None,
-                        np.array(points).reshape(-1, 3),
-                        evaluations=evaluations,
-                    )
+                    return fail(f"segment {len(waypoints)} to the goal: {reason}")
             waypoints.append(np.asarray(q_goal, dtype=float))
             return PlanResult(
                 True,
@@ -128,21 +128,11 @@ def plan_avoiding(
         assert contact is not None and check.q is not None
         where = f"{contact.describe()} at t = {check.t:.3f} of segment {len(waypoints)}"
         if contact.kind != "end_effector":
-            return PlanResult(
-                False,
-                f"{where}; only end-effector collisions are avoided (Sec. III-C 5)",
-                None,
-                np.array(points).reshape(-1, 3),
-                evaluations=evaluations,
-            )
+            return fail(f"{where}; only end-effector collisions are avoided (Sec. III-C 5)")
         if len(points) >= settings.max_intermediate:
-            return PlanResult(
-                False,
-                f"{where}, after {len(points)} intermediate points (the "
-                f"most allowed is {settings.max_intermediate})",
-                None,
-                np.array(points).reshape(-1, 3),
-                evaluations=evaluations,
+            return fail(
+                f"{where}, after {len(points)} intermediate points (the most allowed "
+                f"is {settings.max_intermediate})"
             )
         assert contact.obstacle is not None
         obstacle = collisions.obstacles[contact.obstacle]
@@ -169,11 +159,7 @@ def plan_avoiding(
                 break
             failures.append(why)
         else:
-            return PlanResult(
-                False,
-                f"{where}; neither intermediate point around "
-                f"{obstacle.name} works ({'; '.join(failures)})",
-                None,
-                np.array(points).reshape(-1, 3),
-                evaluations=evaluations,
+            return fail(
+                f"{where}; neither intermediate point around {obstacle.name} works "
+                f"({'; '.join(failures)})"
             )

@@ -6,7 +6,7 @@ import json
 import os
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +27,7 @@ from synth.executor import (
 )
 from synth.library import ModuleLibrary, load_library
 from synth.path import JointPath
+from synth.report import paper_reference
 from synth.results import (
     DATABASE,
     FORMAT,
@@ -100,8 +101,6 @@ class SynthesisResult:
 
     def summary(self) -> dict[str, Any]:
         """The content of ``summary.json``."""
-        from synth.report import paper_reference
-
         return {
             "format": FORMAT,
             "synth": __version__,
@@ -132,8 +131,6 @@ class SynthesisResult:
 
 def task_dict(task: Task) -> dict[str, Any]:
     """The task as JSON-ready data (its fields, world frame)."""
-    from dataclasses import asdict
-
     data = to_json(asdict(task))
     assert isinstance(data, dict)
     return data

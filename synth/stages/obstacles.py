@@ -9,6 +9,7 @@ The planners certify their paths between samples, so a violation here is a bug a
 
 from __future__ import annotations
 
+import time
 from typing import Any, Literal
 
 import numpy as np
@@ -177,8 +178,6 @@ class ObstaclesStage(PerCandidateStage):
         self.title = f"with obstacles: {'TS-RRT' if planner == 'rrt' else 'proposed planner'}"
 
     def evaluate_one(self, candidate: Candidate, task: Task, context: Context) -> Verdict:
-        import time
-
         robot = context.robot(candidate.composition)
         collisions = collision_model(robot, task)
         assert candidate.path is not None, "the path stage passes only candidates with a path"
