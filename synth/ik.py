@@ -86,12 +86,6 @@ def draw_seeds(
     return seeds
 
 
-def orientation_error(R: np.ndarray, R_target: np.ndarray) -> float:
-    """Angle [rad] of R_target R^T."""
-    cos = (np.trace(R_target @ R.T) - 1.0) / 2.0
-    return float(np.arccos(np.clip(cos, -1.0, 1.0)))
-
-
 class _Variables:
     """The change of variables q <-> u for one set of limits (arrays broadcast over batches)."""
 
