@@ -19,8 +19,7 @@ from synth.ik import draw_seeds, solve
 from synth.library import load_library
 from synth.robot import Robot
 from synth.stages import Candidate, Context, KinematicsStage, ReachStage, StaticStage
-from synth.stages.base import LIMIT_RTOL
-from synth.stages.static import holding_torques
+from synth.stages.static import holds_payload
 from synth.task import Task
 
 
@@ -98,10 +97,7 @@ def main() -> None:
                     seeds=seeds,
                     max_solutions=args.seeds,
                 )
-                limit = robot.effort * (1 + LIMIT_RTOL)
-                if not any(
-                    np.all(np.abs(holding_torques(robot, task, q)) <= limit) for q in solutions
-                ):
+                if not any(holds_payload(robot, task, q) for q in solutions):
                     both = False
                     break
             if both:

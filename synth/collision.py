@@ -253,21 +253,9 @@ class CollisionModel:
             d_own, i_own = self._own_data.distanceResults[k].min_distance, self.n_obstacle_pairs + k
         return d_world, i_world, d_own, i_own
 
-    def closest(self, q: npt.ArrayLike) -> float:
-        """The smallest signed distance over all pairs at q [m] (inf without pairs)."""
-        if not self.pairs:
-            return np.inf
-        k = pin.computeDistances(
-            self.robot.model,
-            self.robot.data,
-            self._every,
-            self._every_data,
-            np.asarray(q, dtype=float),
-        )
-        return float(self._every_data.distanceResults[k].min_distance)
-
     def closest_along(self, Q: np.ndarray) -> np.ndarray:
-        """:meth:`closest` for each configuration of Q (m, nq) [m], shape (m,)."""
+        """The smallest signed distance over all pairs [m] at each configuration of Q (m, nq),
+        shape (m,) (inf without pairs): one Coal call per configuration, on all pairs."""
         if not self.pairs:
             return np.full(len(Q), np.inf)
         model, data, every, every_data = (

@@ -211,7 +211,8 @@ def _error(robot: Robot, q: np.ndarray, target: Target) -> tuple[np.ndarray, flo
     return np.concatenate([e_pos, e_rot]), pos, float(np.sqrt(e_rot @ e_rot))
 
 
-def _variables(robot: Robot) -> _Variables:
+def joint_variables(robot: Robot) -> _Variables:
+    """The robot's change of variables q <-> u (kept in ``robot.cache``)."""
     key = "ik.variables"
     var = robot.cache.get(key)
     if var is None:
@@ -245,7 +246,7 @@ def solve_from(
         (q, position error [m], orientation error [rad], success) of the best iterate.
     """
     model, data, tcp = robot.model, robot.data, robot.tcp_frame
-    var = _variables(robot)
+    var = joint_variables(robot)
     q = np.clip(np.asarray(q0, dtype=float), robot.lower, robot.upper)
     u = var.to_u(q)
     rows = 3 if target.rotation is None else 6

@@ -18,8 +18,7 @@ from synth.ik import Target, solve_from
 from synth.path import JointPath
 from synth.planner import PlanResult, segment_ok
 from synth.robot import Robot
-from synth.stages.base import LIMIT_RTOL
-from synth.stages.static import holding_torques
+from synth.stages.static import holds_payload
 from synth.task import Task
 
 SEGMENT_DT = 1.0
@@ -154,9 +153,7 @@ def ts_rrt(
 
 def _configuration_ok(robot: Robot, collisions: CollisionModel, task: Task, q: np.ndarray) -> bool:
     """A new node: collision-free, and the joints hold the payload."""
-    if collisions.first_contact(q) is not None:
-        return False
-    return bool(np.all(np.abs(holding_torques(robot, task, q)) <= robot.effort * (1 + LIMIT_RTOL)))
+    return collisions.first_contact(q) is None and holds_payload(robot, task, q)
 
 
 def _first_failing_edge(

@@ -76,12 +76,11 @@ def test_rrt_solves_an_open_scene(library):
     assert np.allclose(result.path.waypoints[0], Q_START)
     goal = np.array(task.goal.position)
     assert np.linalg.norm(robot.tcp_position(result.path.waypoints[-1]) - goal) <= 1e-4
-    steps = np.linalg.norm(
-        np.diff(result.points[[0, *[c for _, c in result.edges]]], axis=0), axis=1
-    )
-    assert len(result.edges) == len(result.points) - 1
+    parents, children = np.array(result.edges).T
+    steps = np.linalg.norm(result.points[children] - result.points[parents], axis=1)
+    assert np.all(steps <= task.planner.rrt_step + 2e-4)  # one step, up to the IK tolerance
+    assert len(result.edges) + 1 <= task.planner.rrt_max_nodes
     assert verify_path(robot, collisions, task, result.path)["samples"] > 0
-    assert steps.size
 
 
 def test_rrt_reports_a_walled_in_goal(library):

@@ -45,13 +45,8 @@ def test_tampered_survivor_fails(folder, tmp_path, tamper, phrase):
     path = copy / "survivors" / f"{name}.json"
     document = json.loads(path.read_text())
     waypoints = np.array(document["path"]["waypoints"])
-    if tamper == "limits":
-        waypoints[len(waypoints) // 2] += 10.0
-        waypoints = (
-            np.vstack([waypoints[:1], waypoints[len(waypoints) // 2], waypoints[-1:]])
-            if len(waypoints) < 3
-            else waypoints
-        )
+    if tamper == "limits":  # a via point 10 rad or m beyond every joint's range
+        waypoints = np.vstack([waypoints[:1], waypoints[:1] + 10.0, waypoints[1:]])
     elif tamper == "goal":
         waypoints[-1] = waypoints[-1] + 0.05
     else:

@@ -3,8 +3,9 @@
 A redundant chain reaches a target with many configurations, and the load on its joints
 differs between them. The IK solutions come from random seeds, so when none of them holds
 the payload the stage does not give up: it moves the least loaded ones along the null space of
-the TCP Jacobian (the TCP stays on the target, re-solved by IK after each step), down the
-gradient of a smooth maximum of the joints' load ratios, until one holds or no step helps.
+the TCP Jacobian, down the gradient of a smooth maximum of the joints' load ratios (two
+Gauss-Newton steps after each move keep the TCP on the target, a final IK solve brings it
+within the tolerance), until one holds or the descent stalls.
 """
 
 from __future__ import annotations
@@ -12,8 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from synth.ik import IKSettings, Target, distinct, solve_from, verify
-from synth.ik import _variables as ik_variables
+from synth.ik import IKSettings, Target, distinct, joint_variables, solve_from, verify
 from synth.robot import Robot
 from synth.stages.base import (
     LIMIT_RTOL,
@@ -31,6 +31,12 @@ def holding_torques(robot: Robot, task: Task, q: np.ndarray) -> np.ndarray:
     """Joint torques/forces [N m | N] that hold the task's payload at q (base frame)."""
     force, moment, gravity = task.load_base
     return robot.static_torques(q, force, moment, gravity=gravity)
+
+
+def holds_payload(robot: Robot, task: Task, q: np.ndarray) -> bool:
+    """|tau_i| <= tau_max_i for every joint at q (eq. 5's test, relative tolerance 1e-9)."""
+    tau = holding_torques(robot, task, q)
+    return bool(np.all(np.abs(tau) <= robot.effort * (1.0 + LIMIT_RTOL)))
 
 
 def describe_excess(robot: Robot, tau: np.ndarray, where: str) -> str:
@@ -63,7 +69,7 @@ def relieve(
     """A configuration at the target whose joints hold the payload, found from q0 by descent
     in the null space of the TCP Jacobian; None when the descent stalls first."""
     rows = 3 if target.rotation is None else 6
-    var = ik_variables(robot)
+    var = joint_variables(robot)
     q = np.asarray(q0, dtype=float)
     smooth, peak = _load(robot, task, q)
     step, stalled = 0.3, 0
@@ -103,10 +109,11 @@ def _back_on_target(robot: Robot, target: Target, q: np.ndarray, rows: int) -> n
     clipped into the limits."""
     for _ in range(2):
         J = robot.jacobian(q)[:rows]
-        e = target.position - robot.tcp_position(q)
+        pose = robot.tcp_pose(q)
+        e = target.position - pose[:3, 3]
         if rows == 6:
             assert target.rotation is not None
-            e = np.concatenate([e, pin.log3(target.rotation @ robot.tcp_pose(q)[:3, :3].T)])
+            e = np.concatenate([e, pin.log3(target.rotation @ pose[:3, :3].T)])
         q = np.clip(
             q + J.T @ np.linalg.solve(J @ J.T + 1e-9 * np.eye(rows), e), robot.lower, robot.upper
         )
