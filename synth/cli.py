@@ -128,10 +128,26 @@ def export(
     library: LibraryOption = None,
     min_dof: MinDof = 1,
     max_dof: MaxDof = 99,
+    format: Annotated[
+        str,
+        typer.Option(
+            "--format",
+            "-f",
+            help="urdf, or mjcf (MuJoCo's compilation of the URDF; pip install 'synth[mjcf]').",
+        ),
+    ] = "urdf",
 ) -> None:
-    """Write compositions as URDF files."""
+    """Write compositions as URDF (or MJCF) files."""
     from synth.assembly import assemble_urdf
     from synth.exceptions import CompositionError
+
+    if format not in ("urdf", "mjcf"):
+        raise CompositionError(f"--format {format!r}: valid formats are urdf and mjcf")
+    if format == "mjcf":
+        from synth.mjcf import export_mjcf as writer
+    else:
+        writer = assemble_urdf
+    suffix = ".xml" if format == "mjcf" else ".urdf"
 
     enumeration = _enumeration(library, min_dof, max_dof)
     chosen = [enumeration.parse(n) for n in names or []]
@@ -148,17 +164,19 @@ def export(
     if output is not None:
         if len(chosen) != 1 or directory is not None:
             raise CompositionError("-o/--output writes one composition; use --dir for several")
-        output.write_text(assemble_urdf(chosen[0]), encoding="utf-8")
+        output.write_text(writer(chosen[0]), encoding="utf-8")
         typer.echo(f"wrote {output}")
         return
     if directory is None:
-        raise CompositionError("say where to write: -o FILE.urdf for one composition, --dir DIR")
+        raise CompositionError(
+            f"say where to write: -o FILE{suffix} for one composition, --dir DIR"
+        )
     directory.mkdir(parents=True, exist_ok=True)
     for composition in chosen:
-        (directory / f"{composition.name}.urdf").write_text(
-            assemble_urdf(composition), encoding="utf-8"
+        (directory / f"{composition.name}{suffix}").write_text(
+            writer(composition), encoding="utf-8"
         )
-    typer.echo(f"wrote {len(chosen)} URDF file(s) to {directory}")
+    typer.echo(f"wrote {len(chosen)} {format.upper()} file(s) to {directory}")
 
 
 @app.command()
