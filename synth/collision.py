@@ -1,20 +1,32 @@
 """Collision model of a composition (Sec. III-C 1-4): Coal shapes in a Pinocchio geometry model.
 
-Bodies, in chain order: the base and every link as a capsule around its cylinder's axis,
-every joint as a sphere at its cylinder's centre, the end effector as a sphere at the TCP,
-all of the module's radius. Obstacles are spheres. Pairs: every body with every obstacle,
-and every two bodies that are not neighbours in the chain (self collision). Distances are
+Bodies, in chain order: every module's own URDF collision cylinder, exactly as the
+composition's URDF has it (Coal ``Cylinder``: same radius, length and pose as the
+``<collision>`` element, on the same link), and, last, the paper's end effector: a sphere of
+the end-effector module's radius at the TCP (the payload). The union covers every collision
+shape of the exported URDF. Obstacles are spheres. Pairs: every body with every obstacle, and
+every two bodies whose modules are at least two apart in the chain (self collision;
+neighbouring modules overlap at their connector, so they are not paired). Distances are
 Coal's signed distances (negative: penetration depth) [m].
+
+The paper's collision types label the contacts: a body of the end-effector module (its
+cylinder or the TCP sphere) is an ``end_effector`` collision, a joint module's a ``joint``
+one, the base's or a link's a ``link`` one; two bodies, ``self``.
+
+Coal's distance between a sphere and a cylinder is closed form (measured equal to the
+point-to-solid-cylinder formula to 2e-15 m), so body-obstacle decisions are exact; between
+two cylinders it runs GJK, which can overestimate: in 45,000 random pairs the gap between
+Coal's distance and the separating-axis lower bound along its own witness direction was at
+most 0.92 mm (median 5e-7 m; ``scripts/bench_collision.py``). So a self pair counts as free
+only beyond :data:`SELF_MARGIN`.
 
 :meth:`CollisionModel.check_path` certifies a whole path, not just its samples. Along one
 cubic segment all joints move monotonically and in the same proportion, so between two
 samples the shapes of a pair move relative to each other by at most
-``delta = sum_j |dq_j| R_j`` over the joints j that move one relative to the other (every
-joint up to the body for a body-obstacle pair, the joints between the two bodies for a self
-pair), ``R_j`` bounding the distance from joint j to the moving body. A sample interval is
-free when every pair's clearance at both ends is at least its ``delta / 2``: a cheap test on
-the closest pairs first, then pair by pair; intervals that fail are bisected until they
-pass, or until a sample is in contact.
+``delta = sum_j |dq_j| R_j`` (see :meth:`CollisionModel._sweep_weights`). A sample interval
+is free when every pair's clearance at both ends, less its margin, is at least its
+``delta / 2``: a cheap test on the closest pairs first, then pair by pair; intervals that
+fail are bisected until they pass, or until a sample is in contact.
 """
 
 from __future__ import annotations
@@ -34,6 +46,10 @@ from synth.robot import Robot
 
 ContactKind = Literal["end_effector", "joint", "link", "self"]
 
+SELF_MARGIN = 1e-3
+"""[m] A self pair (GJK between cylinders) is free only when Coal's distance exceeds this:
+more than the largest gap measured between Coal's distance and a lower bound (0.92 mm)."""
+
 
 @dataclass(frozen=True)
 class Obstacle:
@@ -51,20 +67,22 @@ class Body:
     Attributes:
         index: Position in :attr:`CollisionModel.bodies`.
         module: Position of its module in the composition (0 = base).
-        kind: ``base``, ``joint``, ``link`` or ``end_effector``.
-        shape: ``capsule`` or ``sphere``.
+        kind: ``base``, ``joint``, ``link`` or ``end_effector`` (the module's kind).
+        shape: ``cylinder`` (a module's URDF collision cylinder) or ``sphere`` (the TCP).
         radius: [m].
-        length: Capsule axis length [m] (0 for spheres).
-        label: Readable name, e.g. ``link 2 (L1)``.
+        length: Cylinder length [m] (0 for the sphere).
+        label: Readable name, e.g. ``link 2 (L1)``, ``TCP (EE2)``.
+        urdf_link: The URDF link whose ``<collision>`` this is (``tcp`` for the TCP sphere).
     """
 
     index: int
     module: int
     kind: str
-    shape: Literal["capsule", "sphere"]
+    shape: Literal["cylinder", "sphere"]
     radius: float
     length: float
     label: str
+    urdf_link: str = ""
 
 
 @dataclass(frozen=True)
@@ -127,60 +145,21 @@ class CollisionModel:
             raise ValueError("the collision model needs a robot built from a composition")
         self.robot = robot
         self.obstacles = tuple(obstacles)
-        model = robot.model
-        shapes: list[tuple[str, int, int, pin.SE3, coal.CollisionGeometry]] = []
-        bodies: list[Body] = []
-        counters = {"joint": 0, "link": 0}
-        for shape in robot.bodies:
-            spec = robot.composition.modules[shape.module]
-            if shape.kind in counters:
-                counters[shape.kind] += 1
-                label = f"{shape.kind} {counters[shape.kind]} ({spec.name})"
-            else:
-                label = f"{shape.kind.replace('_', ' ')} ({spec.name})"
-            if shape.kind == "end_effector":  # a sphere at the TCP
-                frame_id = robot.tcp_frame
-                placement = model.frames[frame_id].placement
-                geom: coal.CollisionGeometry = coal.Sphere(shape.radius)
-                kind: Literal["capsule", "sphere"] = "sphere"
-                length = 0.0
-            else:
-                frame_id = shape.frame_id
-                placement = model.frames[frame_id].placement * pin.SE3(shape.T_frame_cylinder)
-                if shape.kind == "joint":  # a sphere at the cylinder's centre
-                    geom, kind, length = coal.Sphere(shape.radius), "sphere", 0.0
-                else:
-                    geom = coal.Capsule(shape.radius, shape.length)
-                    kind, length = "capsule", shape.length
-            bodies.append(
-                Body(
-                    len(bodies),
-                    shape.module,
-                    shape.kind,
-                    kind,
-                    shape.radius,
-                    length,
-                    label,
-                )
-            )
-            shapes.append(
-                (
-                    f"body{len(bodies) - 1}",
-                    model.frames[frame_id].parentJoint,
-                    frame_id,
-                    placement,
-                    geom,
-                )
-            )
+        shapes, bodies = self._robot_shapes()
         self.bodies = tuple(bodies)
         n = len(bodies)
+        module = [b.module for b in bodies]
         obstacle_pairs = [(b, j) for b in range(n) for j in range(len(self.obstacles))]
-        self_pairs = [(a, b) for a in range(n) for b in range(a + 2, n)]
+        self_pairs = [
+            (a, b) for a in range(n) for b in range(a + 1, n) if module[b] - module[a] >= 2
+        ]
         self.pairs: list[tuple[int, int]] = obstacle_pairs + [(a, -1 - b) for a, b in self_pairs]
+        self.margins = np.array([0.0] * len(obstacle_pairs) + [SELF_MARGIN] * len(self_pairs))
+        """Per pair of :attr:`pairs`, the clearance [m] it needs beyond 0 to count as free."""
 
         world = pin.GeometryModel()
-        for args in shapes:
-            world.addGeometryObject(pin.GeometryObject(*args))
+        for shape in shapes:
+            world.addGeometryObject(shape)
         for j, obstacle in enumerate(self.obstacles):
             world.addGeometryObject(
                 pin.GeometryObject(
@@ -194,8 +173,8 @@ class CollisionModel:
         for b, j in obstacle_pairs:
             world.addCollisionPair(pin.CollisionPair(b, n + j))
         own = pin.GeometryModel()
-        for args in shapes:
-            own.addGeometryObject(pin.GeometryObject(*args))
+        for shape in shapes:
+            own.addGeometryObject(shape)
         for a, b in self_pairs:
             own.addCollisionPair(pin.CollisionPair(a, b))
         every = pin.GeometryModel(world)  # the same shapes with every pair, for the closest one
@@ -207,28 +186,121 @@ class CollisionModel:
         self.n_obstacle_pairs = len(obstacle_pairs)
         self.weights = self._sweep_weights()
 
+    def _robot_shapes(self) -> tuple[list[pin.GeometryObject], list[Body]]:
+        """The modules' URDF collision cylinders, then the TCP sphere, as geometry objects
+        (placed in their carrier joint's frame, as ``pin.buildGeomFromUrdfString`` does)."""
+        robot, model = self.robot, self.robot.model
+        assert robot.composition is not None
+        shapes: list[pin.GeometryObject] = []
+        bodies: list[Body] = []
+        counters = {"joint": 0, "link": 0}
+        for shape in robot.bodies:
+            spec = robot.composition.modules[shape.module]
+            if shape.kind in counters:
+                counters[shape.kind] += 1
+                label = f"{shape.kind} {counters[shape.kind]} ({spec.name})"
+            else:
+                label = f"{shape.kind.replace('_', ' ')} ({spec.name})"
+            frame = model.frames[shape.frame_id]
+            bodies.append(
+                Body(
+                    len(bodies),
+                    shape.module,
+                    shape.kind,
+                    "cylinder",
+                    shape.radius,
+                    shape.length,
+                    label,
+                    frame.name,
+                )
+            )
+            shapes.append(
+                pin.GeometryObject(
+                    f"body{len(bodies) - 1}",
+                    frame.parentJoint,
+                    shape.frame_id,
+                    frame.placement * pin.SE3(shape.T_frame_cylinder),
+                    coal.Cylinder(shape.radius, shape.length),
+                )
+            )
+        end = robot.bodies[-1]
+        tcp = model.frames[robot.tcp_frame]
+        name = robot.composition.modules[end.module].name
+        bodies.append(
+            Body(
+                len(bodies),
+                end.module,
+                "end_effector",
+                "sphere",
+                end.radius,
+                0.0,
+                f"TCP ({name})",
+                tcp.name,
+            )
+        )
+        shapes.append(
+            pin.GeometryObject(
+                f"body{len(bodies) - 1}",
+                tcp.parentJoint,
+                robot.tcp_frame,
+                tcp.placement,
+                coal.Sphere(end.radius),
+            )
+        )
+        return shapes, bodies
+
     def _sweep_weights(self) -> np.ndarray:
         """W (n_pairs, nq): a pair's shapes move relative to each other by <= W @ |dq| [m].
 
-        Joint j moves a body carried beyond it by at most |dq_j| times the distance from the
-        joint to the body (revolute), bounded by the module lengths from the joint's module to
-        the body's plus the body's radius, or by |dq_j| (prismatic).
+        Derivation. Along one cubic segment every joint moves monotonically, and a point p
+        of a body moves with ``dp/ds = sum_j qdot_j v_j(p)``, where ``|v_j| = 1`` for a
+        prismatic joint j and ``|v_j| = dist(p, axis_j) <= |p - o_j|`` for a revolute one
+        (o_j: the joint's origin, on its axis). Integrating, ``|p(s1) - p(s0)| <=
+        sum_j |dq_j| R_j`` with ``R_j >= |p - o_j|`` for every configuration and every point
+        of the body. Walking the chain from joint j to the body's carrier joint c,
+        ``|p - o_j| <= sum_{k=j}^{c-1} |o_{k+1} - o_k| + |p - o_c|``: each hop is the norm
+        of the next joint's placement (plus the largest |q_k| when joint k is prismatic, which
+        translates its child), and ``|p - o_c|`` is at most the farthest point of the shape
+        from o_c in c's frame (for a cylinder of centre m, axis a, half-length h, radius r:
+        ``sqrt((|v.a| + h)^2 + (|v - (v.a) a| + r)^2)`` with v = m - o_c; for a sphere
+        ``|m| + r``), plus the largest |q_c| when c is prismatic.
+
+        For a body-obstacle pair every joint up to the body's carrier counts; for a self
+        pair only the joints between the two carriers (the joints before move both bodies
+        rigidly, which leaves their distance unchanged), with the bound taken for the body
+        further out, whose points move relative to the nearer body's frame. Distances are
+        1-Lipschitz in the shapes' points, so a pair's distance changes by at most this.
         """
-        robot, composition = self.robot, self.robot.composition
-        assert composition is not None
-        reach = np.concatenate([[0.0], np.cumsum([m.length for m in composition.modules])])
-        joint_module = np.array([k for k, m in enumerate(composition.modules) if m.joint])
-        carrier = np.array([robot.model.frames[b.frame_id].parentJoint for b in robot.bodies])
-        carrier[-1] = robot.model.frames[robot.tcp_frame].parentJoint  # the TCP sphere
-        module = np.array([b.module for b in self.bodies])
-        radius = np.array([b.radius for b in self.bodies])
-        # R[b, j]: the distance bound from joint j to body b (used only where j moves b).
-        R = reach[module + 1][:, None] - reach[joint_module][None, :] + radius[:, None]
+        model, robot = self.robot.model, self.robot
+        nq = robot.nq
+        if any(model.parents[i] != i - 1 for i in range(1, model.njoints)):
+            raise ValueError("the sweep bound assumes a serial chain")
+        travel = np.where(
+            robot.prismatic, np.maximum(np.abs(robot.lower), np.abs(robot.upper)), 0.0
+        )
+        # hop[k]: |o_{k+1} - o_k| over joint k's range (q indices), k = 0 .. nq - 2.
+        hop = np.array(
+            [
+                np.linalg.norm(model.jointPlacements[k + 2].translation) + travel[k]
+                for k in range(nq - 1)
+            ]
+        )
+        reach_out = np.concatenate([np.cumsum(hop[::-1])[::-1], [0.0]])  # sum_{k>=j} hop[k]
+        carrier = np.array([g.parentJoint for g in self._world.geometryObjects[: len(self.bodies)]])
+        extent = np.array(
+            [
+                _farthest(g, b) + (travel[c - 1] if c > 0 else 0.0)
+                for g, b, c in zip(self._world.geometryObjects, self.bodies, carrier, strict=False)
+            ]
+        )
+        # R[b, j] for q index j <= carrier[b] - 1: from joint j's origin to any point of b.
+        last = np.maximum(carrier - 1, 0)
+        R = reach_out[None, :nq] - reach_out[last][:, None] + extent[:, None]
         R = np.where(robot.prismatic[None, :], 1.0, R)
         pairs = np.array(self.pairs, dtype=int).reshape(-1, 2)
         moved = np.where(pairs[:, 1] >= 0, pairs[:, 0], -1 - pairs[:, 1])  # the body that moves
         first = np.where(pairs[:, 1] >= 0, 0, carrier[pairs[:, 0]])  # pin joint ids: q = id - 1
-        j = np.arange(robot.nq)[None, :]
+        j = np.arange(nq)[None, :]
         acting = (j >= first[:, None]) & (j < carrier[moved][:, None])
         return np.where(acting, R[moved], 0.0)
 
@@ -296,11 +368,14 @@ class CollisionModel:
         return Contact(kind, body.label, obstacle.name or f"obstacle {other + 1}", clearance, other)
 
     def first_contact(self, q: npt.ArrayLike) -> Contact | None:
-        """The closest pair at q when it is in contact (distance <= 0), else None."""
+        """The closest pair at q when it is in contact (distance <= 0, or <= its margin for a
+        self pair: see :attr:`margins`), else None."""
         d_world, i_world, d_own, i_own = self.clearances(q)
-        if min(d_world, d_own) > 0.0:
+        if d_world > 0.0 and d_own > SELF_MARGIN:
             return None
-        return self.contact(i_world, d_world) if d_world <= d_own else self.contact(i_own, d_own)
+        if d_world <= 0.0 and (d_own > SELF_MARGIN or d_world <= d_own):
+            return self.contact(i_world, d_world)
+        return self.contact(i_own, d_own)
 
     def sweep(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
         """Per pair, how far its shapes can move relative to each other from q0 to q1 along one
@@ -331,7 +406,8 @@ class CollisionModel:
         D, pairs = self.clearances_along(Q)
         count = len(times)
         lowest = float(D.min())
-        in_contact = np.flatnonzero(D.min(axis=1) <= 0.0)
+        kind_margin = np.array([0.0, SELF_MARGIN])
+        in_contact = np.flatnonzero((D - kind_margin).min(axis=1) <= 0.0)
         first_hit = int(in_contact[0]) if len(in_contact) else len(times)
         split = self.n_obstacle_pairs
         span = min(first_hit, len(times) - 1)
@@ -341,7 +417,8 @@ class CollisionModel:
             axis=1,
         )
         # The closest pairs of both ends clear the largest margin: the interval is free.
-        cleared = np.all(D[:span] >= worst, axis=1) & np.all(D[1 : span + 1] >= worst, axis=1)
+        free = D - kind_margin
+        cleared = np.all(free[:span] >= worst, axis=1) & np.all(free[1 : span + 1] >= worst, axis=1)
         full: dict[int, np.ndarray] = {}  # every pair's distance at a sample, when needed
         for k in (int(i) for i in np.flatnonzero(~cleared)):
             for j in (k, k + 1):
@@ -359,14 +436,14 @@ class CollisionModel:
                     if result.end_values is None
                     else np.minimum(result.values, result.end_values)
                 )
-                pair = int(np.argmin(d))
-                lowest = min(lowest, float(d[pair]))
+                pair = int(np.argmin(d - self.margins))
+                lowest = min(lowest, float(d.min()))
                 return PathCheck(
                     False, self.contact(pair, float(d[pair])), result.t, result.q, lowest, count
                 )
         if first_hit < len(times):
             d = D[first_hit]
-            which = int(np.argmin(d))
+            which = int(np.argmin(d - kind_margin))
             contact = self.contact(int(pairs[first_hit, which]), float(d[which]))
             return PathCheck(False, contact, float(times[first_hit]), Q[first_hit], lowest, count)
         return PathCheck(True, None, np.nan, None, lowest, count)
@@ -375,8 +452,20 @@ class CollisionModel:
         return np.array([self._distances_at(q) for q in Q]).reshape(len(Q), len(self.pairs))
 
     def _holds(self, d0: np.ndarray, d1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-        return np.all(np.minimum(d0, d1) >= (np.abs(q1 - q0) @ self.weights.T) / 2.0, axis=1)
+        need = (np.abs(q1 - q0) @ self.weights.T) / 2.0 + self.margins
+        return np.all(np.minimum(d0, d1) >= need, axis=1)
 
-    @staticmethod
-    def _violates(d: np.ndarray) -> np.ndarray:
-        return d.min(axis=1, initial=np.inf) <= 0.0
+    def _violates(self, d: np.ndarray) -> np.ndarray:
+        return (d - self.margins).min(axis=1, initial=np.inf) <= 0.0
+
+
+def _farthest(shape: pin.GeometryObject, body: Body) -> float:
+    """The largest distance [m] from the origin of the shape's joint frame to a point of it."""
+    placement = shape.placement
+    if body.shape == "sphere":
+        return float(np.linalg.norm(placement.translation)) + body.radius
+    v = placement.translation
+    a = placement.rotation[:, 2]
+    along = abs(float(v @ a))
+    across = float(np.linalg.norm(v - (v @ a) * a))
+    return float(np.hypot(along + body.length / 2, across + body.radius))

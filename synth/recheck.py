@@ -4,8 +4,10 @@ Nothing here uses Pinocchio, Coal or synth's own kinematics: the survivor's URDF
 yourdfpy; the TCP at the start and goal comes from yourdfpy's forward kinematics; the path
 samples go through a separate forward kinematics over yourdfpy's joints (checked against
 yourdfpy's at the start and goal); the torques come from the geometric Jacobian of that
-kinematics, the limits and efforts from the URDF, and the clearances from closed-form
-point-segment and segment-segment distances of the capsule and sphere model.
+kinematics, the limits and efforts from the URDF, and the clearances of the URDF's own
+collision cylinders (and the payload's sphere at the TCP) from closed-form distances (see
+:func:`_clearance`; Coal only proposes directions for a separating-axis bound between two
+cylinders).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from synth.distances import point_cylinder, separation_bound
 from synth.exceptions import ResultsError
 from synth.path import JointPath, sample_times
 from synth.results import SURVIVORS, read_summary
@@ -36,8 +39,9 @@ class RecheckReport:
         fk_error: Largest TCP position error at the start and the goal [m] (yourdfpy FK).
         samples: Path samples checked.
         peak_torque_ratio: Largest |tau_i| / tau_max_i along the path.
-        min_clearance: Smallest distance between the capsule/sphere model and the obstacles or
-            itself along the path [m] (inf without obstacles).
+        min_clearance: Smallest distance (a lower bound between two cylinders) of the URDF's
+            collision cylinders and the TCP sphere to the obstacles or each other along the
+            path [m].
         problems: What failed; empty when the survivor passes.
     """
 
@@ -242,7 +246,7 @@ def recheck_path(
 
     clearance = _clearance(kin, poses, kinds, task, T_wb)
     if clearance <= 0.0:
-        problems.append(f"the capsule model touches an obstacle or itself ({clearance:.4f} m)")
+        problems.append(f"a URDF collision shape touches an obstacle or itself ({clearance:.4f} m)")
     return RecheckReport(name, label, fk_error, len(times), peak, clearance, tuple(problems))
 
 
@@ -269,35 +273,82 @@ def _clearance(
     task: dict[str, Any],
     T_wb: np.ndarray,
 ) -> float:
-    """Smallest clearance of the capsule/sphere model along the samples [m]."""
-    shapes = []  # (kind, a (M,3), b (M,3), radius): spheres have a == b
-    for position, kind in enumerate(kinds):
-        prefix = f"m{position}_"
-        link = next(
-            link for name, link in kin.links.items() if name.startswith(prefix) and link.collisions
-        )
-        collision = link.collisions[0]
-        pose = poses[link.name] @ (collision.origin if collision.origin is not None else np.eye(4))
-        radius, length = collision.geometry.cylinder.radius, collision.geometry.cylinder.length
-        centre, axis = pose[:, :3, 3], pose[:, :3, 2]
-        if kind == "end_effector":
-            tcp = poses["tcp"][:, :3, 3]
-            shapes.append((tcp, tcp, radius))
-        elif kind == "joint":
-            shapes.append((centre, centre, radius))
-        else:
-            shapes.append((centre - axis * length / 2, centre + axis * length / 2, radius))
+    """Smallest clearance of the URDF's collision cylinders and the TCP sphere [m].
+
+    Every ``<collision>`` cylinder of the URDF, posed by our own FK, and a sphere of the end
+    effector's radius at the TCP (the payload). Against each sphere obstacle: the exact
+    closed form (:func:`~synth.distances.point_cylinder`). Self: every two shapes whose
+    modules are at least two apart; the TCP sphere by the same closed form, two cylinders by a
+    lower bound on their distance, the larger of the enclosing capsules' distance (closed
+    form) and, where that is not positive, the separating-axis bound along the direction
+    between the closest points Coal finds on the URDF's cylinders (closed form again, so
+    Coal only proposes the direction: the bound holds whatever Coal returns).
+    """
+    cylinders = []  # (module, pose (M, 4, 4), radius, length)
+    for name, link in kin.links.items():
+        for collision in link.collisions:
+            module = int(name[1 : name.index("_")])  # m<position>_<module>_...
+            cylinder = collision.geometry.cylinder
+            if cylinder is None:
+                raise ResultsError(f"{name}: a collision shape that is not a cylinder")
+            origin = collision.origin if collision.origin is not None else np.eye(4)
+            cylinders.append((module, poses[name] @ origin, cylinder.radius, cylinder.length))
+    end = len(kinds) - 1
+    tcp = poses["tcp"][:, :3, 3]
+    tcp_radius = next(r for m, _, r, _ in cylinders if m == end)
     lowest = np.inf
     for obstacle in task["obstacles"]:
-        c = np.linalg.inv(T_wb) @ np.array([*obstacle["center"], 1.0])
-        for a, b, radius in shapes:
-            d = _point_segment(np.broadcast_to(c[:3], a.shape), a, b) - radius - obstacle["radius"]
-            lowest = min(lowest, float(d.min()))
-    for i in range(len(shapes)):
-        for j in range(i + 2, len(shapes)):
-            (a1, b1, r1), (a2, b2, r2) = shapes[i], shapes[j]
-            lowest = min(lowest, float((_segment_segment(a1, b1, a2, b2) - r1 - r2).min()))
+        c = np.broadcast_to(
+            (np.linalg.inv(T_wb) @ np.array([*obstacle["center"], 1.0]))[:3], tcp.shape
+        )
+        d = np.linalg.norm(tcp - c, axis=1) - tcp_radius
+        for _, pose, radius, length in cylinders:
+            d = np.minimum(d, point_cylinder(c, pose, radius, length))
+        lowest = min(lowest, float(d.min()) - obstacle["radius"])
+    for i, (m_a, T_a, r_a, l_a) in enumerate(cylinders):
+        if end - m_a >= 2:
+            lowest = min(lowest, float((point_cylinder(tcp, T_a, r_a, l_a) - tcp_radius).min()))
+        for m_b, T_b, r_b, l_b in cylinders[i + 1 :]:
+            if abs(m_b - m_a) >= 2:
+                lowest = min(
+                    lowest, float(_cylinders_bound(T_a, (r_a, l_a), T_b, (r_b, l_b)).min())
+                )
     return lowest
+
+
+def _cylinders_bound(
+    T_a: np.ndarray, a: tuple[float, float], T_b: np.ndarray, b: tuple[float, float]
+) -> np.ndarray:
+    """Lower bounds [m] on the distance of two cylinders (radius, length) along samples."""
+    ends = []
+    for T, (_, length) in ((T_a, a), (T_b, b)):
+        centre, axis = T[:, :3, 3], T[:, :3, 2]
+        ends.append((centre - axis * length / 2, centre + axis * length / 2))
+    bound = _segment_segment(*ends[0], *ends[1]) - a[0] - b[0]  # capsules enclose them
+    close = np.flatnonzero(bound <= 0.0)
+    if len(close):
+        import coal  # only proposes a direction; the bound is closed form
+
+        shape_a, shape_b = coal.Cylinder(*a), coal.Cylinder(*b)
+        request = coal.DistanceRequest()
+        n = np.zeros((len(close), 3))
+        for row, k in enumerate(close):
+            result = coal.DistanceResult()
+            coal.distance(
+                shape_a,
+                coal.Transform3s(T_a[k, :3, :3], T_a[k, :3, 3]),
+                shape_b,
+                coal.Transform3s(T_b[k, :3, :3], T_b[k, :3, 3]),
+                request,
+                result,
+            )
+            w = result.getNearestPoint2() - result.getNearestPoint1()
+            if result.min_distance < 0:
+                w = -w  # penetrating: the witness points cross
+            n[row] = w / max(float(np.linalg.norm(w)), 1e-300)
+        sep = separation_bound(T_a[close], a, T_b[close], b, n)
+        bound[close] = np.maximum(bound[close], sep)
+    return bound
 
 
 def recheck_results(folder: Path | str) -> list[RecheckReport]:
