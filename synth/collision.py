@@ -47,8 +47,12 @@ from synth.robot import Robot
 ContactKind = Literal["end_effector", "joint", "link", "self"]
 
 SELF_MARGIN = 1e-3
-"""[m] A self pair (GJK between cylinders) is free only when Coal's distance exceeds this:
-more than the largest gap measured between Coal's distance and a lower bound (0.92 mm)."""
+"""[m] Coal's GJK distance between two cylinders less this is taken as a lower bound on
+their distance: more than the largest gap measured between Coal's distance and a proven
+lower bound (0.85 mm, ``scripts/bench_collision.py``)."""
+
+REFINE = 0.02
+"""[m] Self pairs whose enclosing capsules are closer than this get the cylinders' distance."""
 
 
 @dataclass(frozen=True)
@@ -154,8 +158,13 @@ class CollisionModel:
             (a, b) for a in range(n) for b in range(a + 1, n) if module[b] - module[a] >= 2
         ]
         self.pairs: list[tuple[int, int]] = obstacle_pairs + [(a, -1 - b) for a, b in self_pairs]
-        self.margins = np.array([0.0] * len(obstacle_pairs) + [SELF_MARGIN] * len(self_pairs))
-        """Per pair of :attr:`pairs`, the clearance [m] it needs beyond 0 to count as free."""
+        cylinders = [b.shape == "cylinder" for b in bodies]
+        self._self_margin = np.array(
+            [SELF_MARGIN if cylinders[a] and cylinders[b] else 0.0 for a, b in self_pairs]
+        )
+        self.margins = np.concatenate([np.zeros(len(obstacle_pairs)), self._self_margin])
+        """Per pair of :attr:`pairs` [m]: what a certified interval keeps beyond its sweep,
+        so that the true distance between samples stays above Coal's GJK error."""
 
         world = pin.GeometryModel()
         for shape in shapes:
@@ -172,17 +181,17 @@ class CollisionModel:
             )
         for b, j in obstacle_pairs:
             world.addCollisionPair(pin.CollisionPair(b, n + j))
-        own = pin.GeometryModel()
+        exact, own = pin.GeometryModel(), pin.GeometryModel()
         for shape in shapes:
-            own.addGeometryObject(shape)
+            exact.addGeometryObject(shape)
+            own.addGeometryObject(_enclosing_capsule(shape))
         for a, b in self_pairs:
+            exact.addCollisionPair(pin.CollisionPair(a, b))
             own.addCollisionPair(pin.CollisionPair(a, b))
-        every = pin.GeometryModel(world)  # the same shapes with every pair, for the closest one
-        for a, b in self_pairs:
-            every.addCollisionPair(pin.CollisionPair(a, b))
         self._world, self._world_data = world, pin.GeometryData(world)
         self._own, self._own_data = own, pin.GeometryData(own)
-        self._every, self._every_data = every, pin.GeometryData(every)
+        self._exact, self._exact_data = exact, pin.GeometryData(exact)
+        self._self_values: np.ndarray | None = None  # refined self values at the last q
         self.n_obstacle_pairs = len(obstacle_pairs)
         self.weights = self._sweep_weights()
 
@@ -307,39 +316,59 @@ class CollisionModel:
     # ---------------------------------------------------------------- distances
 
     def clearances(self, q: npt.ArrayLike) -> tuple[float, int, float, int]:
-        """(closest body-obstacle distance [m], its pair, closest self distance [m], its pair).
+        """(closest body-obstacle distance [m], its pair, closest self value [m], its pair).
 
         Pairs index :attr:`pairs`; a distance is inf (pair -1) when there is no such pair.
+        Self values are lower bounds on the distance of the two shapes (see
+        :meth:`_self_distances`).
         """
         model, data = self.robot.model, self.robot.data
         d_world, i_world, d_own, i_own = np.inf, -1, np.inf, -1
         q = np.asarray(q, dtype=float)
+        self._self_values = None
         if self.n_obstacle_pairs:
             i_world = pin.computeDistances(model, data, self._world, self._world_data, q)
             d_world = self._world_data.distanceResults[i_world].min_distance
         else:
             pin.forwardKinematics(model, data, q)
         if len(self.pairs) > self.n_obstacle_pairs:
-            pin.updateGeometryPlacements(model, data, self._own, self._own_data)
-            k = pin.computeDistances(self._own, self._own_data)
-            d_own, i_own = self._own_data.distanceResults[k].min_distance, self.n_obstacle_pairs + k
+            d_own, k = self._self_distances()
+            i_own = self.n_obstacle_pairs + k
         return d_world, i_world, d_own, i_own
 
+    def _self_distances(self) -> tuple[float, int]:
+        """The closest self value [m] and its self pair, at the joint placements in data.
+
+        Two cylinders' GJK distance costs about ten times a capsule's closed form, so the
+        capsules enclosing the cylinders (the same axis, the radius added at both ends)
+        screen first: their distance is a lower bound on the cylinders'. Pairs whose capsules
+        are within :data:`REFINE` [m] get the larger of that and Coal's distance of the
+        URDF's cylinders less :data:`SELF_MARGIN` (GJK can overestimate by up to the
+        measured 0.85 mm); every self value is so a lower bound on the true distance.
+        """
+        model, data = self.robot.model, self.robot.data
+        pin.updateGeometryPlacements(model, data, self._own, self._own_data)
+        k = pin.computeDistances(self._own, self._own_data)
+        closest = self._own_data.distanceResults[k].min_distance
+        if closest > REFINE:
+            return closest, k
+        values = np.array([r.min_distance for r in self._own_data.distanceResults])
+        pin.updateGeometryPlacements(model, data, self._exact, self._exact_data)
+        for i in np.flatnonzero(values <= REFINE):
+            exact = pin.computeDistance(self._exact, self._exact_data, int(i)).min_distance
+            values[i] = max(values[i], exact - self._self_margin[i])
+        self._self_values = values
+        k = int(np.argmin(values))
+        return float(values[k]), k
+
     def closest_along(self, Q: np.ndarray) -> np.ndarray:
-        """The smallest signed distance over all pairs [m] at each configuration of Q (m, nq),
-        shape (m,) (inf without pairs): one Coal call per configuration, on all pairs."""
-        if not self.pairs:
-            return np.full(len(Q), np.inf)
-        model, data, every, every_data = (
-            self.robot.model,
-            self.robot.data,
-            self._every,
-            self._every_data,
-        )
-        results = every_data.distanceResults
+        """The smallest value over all pairs [m] at each configuration of Q (m, nq), shape
+        (m,) (inf without pairs): signed distances to the obstacles, lower bounds for self
+        pairs (see :meth:`clearances`)."""
         out = np.empty(len(Q))
         for k, q in enumerate(Q):
-            out[k] = results[pin.computeDistances(model, data, every, every_data, q)].min_distance
+            d_world, _, d_own, _ = self.clearances(q)
+            out[k] = min(d_world, d_own)
         return out
 
     def distances(self, q: npt.ArrayLike) -> np.ndarray:
@@ -368,14 +397,11 @@ class CollisionModel:
         return Contact(kind, body.label, obstacle.name or f"obstacle {other + 1}", clearance, other)
 
     def first_contact(self, q: npt.ArrayLike) -> Contact | None:
-        """The closest pair at q when it is in contact (distance <= 0, or <= its margin for a
-        self pair: see :attr:`margins`), else None."""
+        """The closest pair at q when it is in contact (value <= 0), else None."""
         d_world, i_world, d_own, i_own = self.clearances(q)
-        if d_world > 0.0 and d_own > SELF_MARGIN:
+        if min(d_world, d_own) > 0.0:
             return None
-        if d_world <= 0.0 and (d_own > SELF_MARGIN or d_world <= d_own):
-            return self.contact(i_world, d_world)
-        return self.contact(i_own, d_own)
+        return self.contact(i_world, d_world) if d_world <= d_own else self.contact(i_own, d_own)
 
     def sweep(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
         """Per pair, how far its shapes can move relative to each other from q0 to q1 along one
@@ -387,10 +413,10 @@ class CollisionModel:
         return self._read_all()
 
     def _read_all(self) -> np.ndarray:
-        return np.array(
-            [r.min_distance for r in self._world_data.distanceResults]
-            + [r.min_distance for r in self._own_data.distanceResults]
-        )
+        world = [r.min_distance for r in self._world_data.distanceResults]
+        if self._self_values is not None:
+            return np.concatenate([world, self._self_values])
+        return np.array(world + [r.min_distance for r in self._own_data.distanceResults])
 
     # ---------------------------------------------------------------- paths
 
@@ -406,8 +432,7 @@ class CollisionModel:
         D, pairs = self.clearances_along(Q)
         count = len(times)
         lowest = float(D.min())
-        kind_margin = np.array([0.0, SELF_MARGIN])
-        in_contact = np.flatnonzero((D - kind_margin).min(axis=1) <= 0.0)
+        in_contact = np.flatnonzero(D.min(axis=1) <= 0.0)
         first_hit = int(in_contact[0]) if len(in_contact) else len(times)
         split = self.n_obstacle_pairs
         span = min(first_hit, len(times) - 1)
@@ -417,7 +442,7 @@ class CollisionModel:
             axis=1,
         )
         # The closest pairs of both ends clear the largest margin: the interval is free.
-        free = D - kind_margin
+        free = D - np.array([0.0, SELF_MARGIN])  # the largest margin of each kind
         cleared = np.all(free[:span] >= worst, axis=1) & np.all(free[1 : span + 1] >= worst, axis=1)
         full: dict[int, np.ndarray] = {}  # every pair's distance at a sample, when needed
         for k in (int(i) for i in np.flatnonzero(~cleared)):
@@ -436,14 +461,14 @@ class CollisionModel:
                     if result.end_values is None
                     else np.minimum(result.values, result.end_values)
                 )
-                pair = int(np.argmin(d - self.margins))
-                lowest = min(lowest, float(d.min()))
+                pair = int(np.argmin(d))
+                lowest = min(lowest, float(d[pair]))
                 return PathCheck(
                     False, self.contact(pair, float(d[pair])), result.t, result.q, lowest, count
                 )
         if first_hit < len(times):
             d = D[first_hit]
-            which = int(np.argmin(d - kind_margin))
+            which = int(np.argmin(d))
             contact = self.contact(int(pairs[first_hit, which]), float(d[which]))
             return PathCheck(False, contact, float(times[first_hit]), Q[first_hit], lowest, count)
         return PathCheck(True, None, np.nan, None, lowest, count)
@@ -456,7 +481,7 @@ class CollisionModel:
         return np.all(np.minimum(d0, d1) >= need, axis=1)
 
     def _violates(self, d: np.ndarray) -> np.ndarray:
-        return (d - self.margins).min(axis=1, initial=np.inf) <= 0.0
+        return d.min(axis=1, initial=np.inf) <= 0.0
 
 
 def _farthest(shape: pin.GeometryObject, body: Body) -> float:
@@ -469,3 +494,17 @@ def _farthest(shape: pin.GeometryObject, body: Body) -> float:
     along = abs(float(v @ a))
     across = float(np.linalg.norm(v - (v @ a) * a))
     return float(np.hypot(along + body.length / 2, across + body.radius))
+
+
+def _enclosing_capsule(shape: pin.GeometryObject) -> pin.GeometryObject:
+    """The capsule around a cylinder (same axis, pose and radius), or the shape itself."""
+    geometry = shape.geometry
+    if not isinstance(geometry, coal.Cylinder):
+        return shape
+    return pin.GeometryObject(
+        shape.name,
+        shape.parentJoint,
+        shape.parentFrame,
+        shape.placement,
+        coal.Capsule(geometry.radius, 2 * geometry.halfLength),
+    )

@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from synth.collision import SELF_MARGIN, CollisionModel, Obstacle
+from synth.collision import REFINE, SELF_MARGIN, CollisionModel, Obstacle
 from synth.composition import Enumeration, parse_composition
 from synth.distances import point_cylinder
 from synth.path import JointPath, sample_times
@@ -146,6 +146,32 @@ def test_model_distance_at_most_every_urdf_shape(library):
                     assert d[:, j].min() <= urdf_d + 1e-12
 
 
+def test_self_values_bound_the_cylinders_distance(library):
+    """Self values are <= Coal's distance of the two URDF cylinders, and within SELF_MARGIN
+    of it wherever the capsule screen hands the pair to the cylinders."""
+    rng = np.random.default_rng(31)
+    refined = 0
+    for composition in random_compositions(library, 15, seed=32):
+        robot = Robot.from_composition(composition)
+        model = CollisionModel(robot, [])
+        shapes = model._exact.geometryObjects
+        for _ in range(60):
+            q = rng.uniform(robot.lower, robot.upper)
+            values = model.distances(q)
+            pin.forwardKinematics(robot.model, robot.data, q)
+            for v, (a, other) in zip(values, model.pairs, strict=True):
+                placed = []
+                for g in (shapes[a], shapes[-1 - other]):
+                    M = robot.data.oMi[g.parentJoint] * g.placement
+                    placed += [g.geometry, coal.Transform3s(M.rotation, M.translation)]
+                c = coal.distance(*placed, coal.DistanceRequest(), coal.DistanceResult())
+                assert v <= c + 1e-6  # GJK runs from Pinocchio's cached guesses here
+                if v <= REFINE and c > 0:  # and in contact both say so
+                    assert v >= c - SELF_MARGIN - 1e-6
+                    refined += 1
+    assert refined >= 3  # 4 with these seeds: close but separated pairs are rare
+
+
 def test_ee2_housing_in_o2_is_detected(library):
     """Issue 7's case: at t = 0.5086 of its certified path, the EE2 housing cylinder of this
     survivor is 0.50 mm inside O2 while the TCP sphere is 5.2 mm clear."""
@@ -223,7 +249,7 @@ def test_neighbours_overlap_and_others_do_not(library):
                 if gap == 2:
                     checked += 1
                     assert d[k] > SELF_MARGIN + 0.04, (composition.name, k, d[k])
-            shapes = model._every.geometryObjects
+            shapes = model._exact.geometryObjects
             pin.forwardKinematics(robot.model, robot.data, q)
             for i in range(len(composition.modules) - 1):
                 ga, gb = shapes[i], shapes[i + 1]

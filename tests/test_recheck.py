@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from synth.library import load_library
-from synth.recheck import _point_segment, _segment_segment, recheck_results
+from synth.recheck import UrdfKinematics, _point_segment, _segment_segment, recheck_results
 from synth.synthesis import synthesize
 from tests.utils import small_task
 
@@ -35,6 +35,7 @@ def test_survivors_pass(folder):
         ("limits", "leaves its URDF limits"),
         ("goal", "misses the goal"),
         ("torque", "times its effort limit"),
+        ("obstacle", "URDF collision shape touches"),
     ],
 )
 def test_tampered_survivor_fails(folder, tmp_path, tamper, phrase):
@@ -49,8 +50,12 @@ def test_tampered_survivor_fails(folder, tmp_path, tamper, phrase):
         waypoints = np.vstack([waypoints[:1], waypoints[:1] + 10.0, waypoints[1:]])
     elif tamper == "goal":
         waypoints[-1] = waypoints[-1] + 0.05
-    else:
+    elif tamper == "torque":
         summary["task"]["force"] = [0.0, 0.0, -5000.0]
+        (copy / "summary.json").write_text(json.dumps(summary))
+    else:  # a small ball just inside the rim of the first joint's cylinder at the start,
+        # 6 cm outside the sphere the paper's model puts at the cylinder's centre
+        summary["task"]["obstacles"] = [_ball_at_rim(copy, name, waypoints[0], summary["task"])]
         (copy / "summary.json").write_text(json.dumps(summary))
     document["path"]["waypoints"] = waypoints.tolist()
     path.write_text(json.dumps(document))
@@ -58,6 +63,19 @@ def test_tampered_survivor_fails(folder, tmp_path, tamper, phrase):
     assert not reports[0].ok and any(phrase in p for p in reports[0].problems), reports[
         0
     ].describe()
+
+
+def _ball_at_rim(folder, name, q, task):
+    kin = UrdfKinematics((folder / "survivors" / f"{name}.urdf").read_text())
+    link = next(n for n, link in kin.links.items() if n.startswith("m1_") and link.collisions)
+    collision = kin.links[link].collisions[0]
+    T = kin.frames(q[None])[link][0] @ collision.origin
+    cylinder = collision.geometry.cylinder
+    rim = T @ np.array([cylinder.radius + 0.01, 0.0, cylinder.length / 2, 1.0])
+    assert task["base_position"] == [0.0, 0.0, 0.0] and task["base_rpy"] == [0.0, 0.0, 0.0]
+    centre = np.linalg.norm(rim[:3] - T[:3, 3])
+    assert centre - 0.02 - cylinder.radius > 0.04  # clear of a sphere at the centre
+    return {"name": "rim", "center": rim[:3].tolist(), "radius": 0.02}
 
 
 def test_closed_form_distances_against_brute_force():
