@@ -6,27 +6,33 @@ composition's URDF has it (Coal ``Cylinder``: same radius, length and pose as th
 the end-effector module's radius at the TCP (the payload). The union covers every collision
 shape of the exported URDF. Obstacles are spheres. Pairs: every body with every obstacle, and
 every two bodies whose modules are at least two apart in the chain (self collision;
-neighbouring modules overlap at their connector, so they are not paired). Distances are
-Coal's signed distances (negative: penetration depth) [m].
+neighbouring modules overlap at their connector, so they are not paired). Values [m]: for
+a body-obstacle pair Coal's signed distance (negative: penetration depth); for a self pair a
+lower bound on the distance (below).
 
 The paper's collision types label the contacts: a body of the end-effector module (its
 cylinder or the TCP sphere) is an ``end_effector`` collision, a joint module's a ``joint``
 one, the base's or a link's a ``link`` one; two bodies, ``self``.
 
 Coal's distance between a sphere and a cylinder is closed form (measured equal to the
-point-to-solid-cylinder formula to 2e-15 m), so body-obstacle decisions are exact; between
-two cylinders it runs GJK, which can overestimate: in 45,000 random pairs the gap between
-Coal's distance and the separating-axis lower bound along its own witness direction was at
-most 0.92 mm (median 5e-7 m; ``scripts/bench_collision.py``). So a self pair counts as free
-only beyond :data:`SELF_MARGIN`.
+point-to-solid-cylinder formula to 2e-15 m), so body-obstacle decisions are exact. Between
+two cylinders it runs GJK, about ten times a capsule pair's cost, and can overestimate: in
+two seeded runs of about 40,000 random pairs each, Coal's distance exceeded the
+separating-axis lower bound along its own witness direction by at most 0.92 mm (median
+5e-7 m; ``scripts/bench_collision.py``). So
+self pairs are screened with the capsules that enclose the cylinders (a lower bound, closed
+form), and only those within :data:`REFINE` get the cylinders' distance less
+:data:`SELF_MARGIN`.
 
 :meth:`CollisionModel.check_path` certifies a whole path, not just its samples. Along one
 cubic segment all joints move monotonically and in the same proportion, so between two
 samples the shapes of a pair move relative to each other by at most
 ``delta = sum_j |dq_j| R_j`` (see :meth:`CollisionModel._sweep_weights`). A sample interval
-is free when every pair's clearance at both ends, less its margin, is at least its
-``delta / 2``: a cheap test on the closest pairs first, then pair by pair; intervals that
-fail are bisected until they pass, or until a sample is in contact.
+is free when every pair's value at both ends is at least its ``delta / 2`` plus its margin
+(:attr:`CollisionModel.margins`: SELF_MARGIN for two cylinders, so that the true distance
+stays above Coal's error, and the fine re-check's lower bounds stay positive): a cheap test
+on the closest pairs first, then pair by pair; intervals that fail are bisected until they
+pass, or until a sample is in contact.
 """
 
 from __future__ import annotations
@@ -49,7 +55,8 @@ ContactKind = Literal["end_effector", "joint", "link", "self"]
 SELF_MARGIN = 1e-3
 """[m] Coal's GJK distance between two cylinders less this is taken as a lower bound on
 their distance: more than the largest gap measured between Coal's distance and a proven
-lower bound (0.85 mm, ``scripts/bench_collision.py``)."""
+lower bound (0.92 mm in two runs of about 40,000 random pairs,
+``scripts/bench_collision.py``; an empirical figure, not a proof)."""
 
 REFINE = 0.02
 """[m] Self pairs whose enclosing capsules are closer than this get the cylinders' distance."""
@@ -344,7 +351,7 @@ class CollisionModel:
         screen first: their distance is a lower bound on the cylinders'. Pairs whose capsules
         are within :data:`REFINE` [m] get the larger of that and Coal's distance of the
         URDF's cylinders less :data:`SELF_MARGIN` (GJK can overestimate by up to the
-        measured 0.85 mm); every self value is so a lower bound on the true distance.
+        measured 0.92 mm); every self value is so a lower bound on the true distance.
         """
         model, data = self.robot.model, self.robot.data
         pin.updateGeometryPlacements(model, data, self._own, self._own_data)
@@ -372,7 +379,9 @@ class CollisionModel:
         return out
 
     def distances(self, q: npt.ArrayLike) -> np.ndarray:
-        """Signed distance of every pair of :attr:`pairs` at q [m], shape (n_pairs,)."""
+        """The value of every pair of :attr:`pairs` at q [m], shape (n_pairs,): signed distances
+        for obstacle pairs, lower bounds on the distance for self pairs (see
+        :meth:`_self_distances`)."""
         return self._distances_at(np.asarray(q, dtype=float))
 
     def clearances_along(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

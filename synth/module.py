@@ -472,7 +472,7 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
     if len(cylinders) != 1:
         raise reader.fail(
             f"a module needs exactly one <collision> cylinder (the collision stage "
-            f"builds its capsule or sphere from it), found {len(cylinders)}",
+            f"checks it as the module's collision shape), found {len(cylinders)}",
             root,
         )
 

@@ -29,8 +29,8 @@ class BodyShape:
 
     Attributes:
         module: Position of the module in the composition (0 = base).
-        kind: The module's kind; joints become spheres, links and the base capsules, the end
-            effector a sphere at the TCP (Sec. III-C).
+        kind: The module's kind (the collision model adds a sphere at the TCP for the end
+            effector, Sec. III-C).
         frame_id: Pinocchio frame of the link that carries the cylinder.
         T_frame_cylinder: 4x4 pose of the cylinder (axis z, centred) in that frame.
         radius: [m].
