@@ -1,8 +1,9 @@
 """Stage 5, obstacles: a collision-free path with the avoidance planner or with TS-RRT.
 
 Every path a planner returns is re-checked independently of the planner: sampled at
-``dt / check_factor`` (and at its via points), with Coal's exact distances, the joint limits
-and the static torques (from the batched chain kinematics, not the planner's Pinocchio ones).
+``dt / check_factor`` (and at its via points), with the collision model's distances (the
+URDF's own cylinders and the TCP sphere), the joint limits and the static torques (from the
+batched chain kinematics, not the planner's Pinocchio ones).
 The planners certify their paths between samples, so a violation here is a bug and raises
 :class:`~synth.exceptions.VerificationError`.
 """
