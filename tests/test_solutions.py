@@ -1,0 +1,96 @@
+"""Solution sets: every solution verified (Pinocchio and yourdfpy), distinct, seeded; walks
+along the self-motion manifold find more than the kinematics stage keeps."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from synth.composition import parse_composition
+from synth.ik import IKSettings, Target, seed_rng
+from synth.robot import Robot
+from synth.solutions import sample_solutions, search_solutions
+from synth.stages.static import holds_payload
+from synth.task import Task
+from tests.utils import yourdfpy_tcp
+
+REDUNDANT = "B-J1-L1-J1-L1-J1-L3-J1-L1-J1-L3-EE1"  # 6 joints, position targets: 3 redundant
+
+
+def _paper_goal(library):
+    task = Task.default()
+    robot = Robot.from_composition(parse_composition(REDUNDANT, library))
+    return task, robot, task.target(task.goal), task.ik_settings(task.goal)
+
+
+def test_every_solution_reaches_the_target_within_limits_and_is_distinct(library):
+    task, robot, target, settings = _paper_goal(library)
+    solutions = sample_solutions(robot, target, settings, seed_rng(task.seed, REDUNDANT), 40)
+    assert len(solutions) == 40
+    names = [robot.model.names[j] for j in range(1, robot.model.njoints)]
+    for i, q in enumerate(solutions):
+        assert robot.within_limits(q)
+        assert np.linalg.norm(robot.tcp_position(q) - target.position) <= settings.tolerance
+        for other in solutions[:i]:
+            assert np.max(np.abs(q - other)) > 1e-3
+    for q in solutions[::8]:  # a second URDF consumer on a sample
+        T = yourdfpy_tcp(robot.urdf, names, q)
+        assert np.linalg.norm(T[:3, 3] - target.position) <= settings.tolerance
+
+
+def test_walks_find_more_than_the_seeds_and_the_kinematics_stage(library):
+    task, robot, target, settings = _paper_goal(library)
+    rng = seed_rng(task.seed, REDUNDANT)
+    seeds_only = search_solutions(robot, target, settings, rng, 1000, seeds=6, rounds=0)
+    rng = seed_rng(task.seed, REDUNDANT)
+    walked = search_solutions(robot, target, settings, rng, 1000, seeds=6, rounds=3)
+    assert len(seeds_only.accepted) <= 6
+    assert len(walked.accepted) > max(task.ik.max_solutions, 3 * len(seeds_only.accepted))
+    # the walks spread: solutions far apart in joint space, not a cluster around the seeds
+    Q = np.array(walked.accepted)
+    assert np.ptp(Q, axis=0).max() > 1.0
+
+
+def test_the_predicate_filters_and_the_search_is_deterministic(library):
+    task, robot, target, settings = _paper_goal(library)
+
+    def accept(q: np.ndarray) -> bool:
+        return holds_payload(robot, task, q)
+
+    first = search_solutions(
+        robot, target, settings, seed_rng(task.seed, REDUNDANT), 5, accept=accept
+    )
+    again = search_solutions(
+        robot, target, settings, seed_rng(task.seed, REDUNDANT), 5, accept=accept
+    )
+    assert len(first.accepted) == 5 and first.rejected  # the kept 8 are all overloaded here
+    assert all(holds_payload(robot, task, q) for q in first.accepted)
+    assert not any(holds_payload(robot, task, q) for q in first.rejected)
+    assert first.tried == again.tried
+    assert all(np.array_equal(a, b) for a, b in zip(first.verified, again.verified, strict=True))
+
+
+def test_orientation_targets_are_polished_to_both_tolerances(library):
+    robot = Robot.from_composition(
+        parse_composition("B-J1-L1-J1-L1-J1-L3-J1-L1-J1-L3-EE1", library)
+    )
+    rng = np.random.default_rng(4)
+    pose = robot.tcp_pose(rng.uniform(robot.lower, robot.upper))
+    target = Target(pose[:3, 3], pose[:3, :3])
+    settings = IKSettings()
+    solutions = sample_solutions(robot, target, settings, rng, 4, seeds=16, rounds=1)
+    assert solutions
+    for q in solutions:
+        T = robot.tcp_pose(q)
+        assert np.linalg.norm(T[:3, 3] - target.position) <= settings.tolerance
+        angle = np.arccos(np.clip((np.trace(T[:3, :3].T @ target.rotation) - 1) / 2, -1, 1))
+        assert angle <= settings.orientation_tolerance
+
+
+def test_an_unreachable_target_gives_none_and_the_best_error(library):
+    robot = Robot.from_composition(parse_composition("B-J2-L2-EE2", library))
+    top = robot.tcp_position(robot.upper)
+    found = search_solutions(
+        robot, Target(top + np.array([0.0, 0.0, 0.05])), IKSettings(), np.random.default_rng(0), 3
+    )
+    assert not found.verified
+    assert abs(found.best_error - 0.05) < 1e-3
