@@ -52,6 +52,38 @@ def test_kinematics_rejects_a_target_out_of_the_workspace(library):
     assert ok.passed and len(ok.candidate.q_start) >= 1 and len(ok.candidate.q_goal) >= 1
 
 
+def test_kinematics_names_the_goal_when_only_the_goal_is_out_of_reach(library):
+    """The column reaches its start (0, 0, 2.4) but never the goal: the reason names the goal
+    and its best error, which for a TCP fixed at (0, 0, 2.4) is |goal - (0, 0, 2.4)|."""
+    goal = (1.0, 0.0, 1.0)
+    task = replace(
+        Task.default(), start=Waypoint((0.0, 0.0, 2.4)), goal=Waypoint(goal), obstacles=()
+    )
+    verdict = KinematicsStage().evaluate(
+        [_candidate(library, "B-J1-L2-J1-L2-EE1")], task, Context()
+    )[0]
+    assert not verdict.passed
+    expected = float(np.linalg.norm(np.subtract(goal, (0.0, 0.0, 2.4))))
+    assert verdict.reason == (
+        "kinematics: no IK solution at the goal within the joint limits: the best of 8 seeds "
+        f"ends {expected:.4f} m away (tolerance 0.0001 m); the start is reached by 8 of 8 seeds"
+    )
+
+
+def test_kinematics_reason_of_a_paper_composition_that_misses_only_the_goal(library):
+    """Issue 7's example: every seed reaches the start, none the goal."""
+    candidate = _candidate(library, "B-J2-L1-J1-L1-J1-L3-J2-L2-EE2")
+    verdict = KinematicsStage().evaluate([candidate], Task.default(), Context())[0]
+    assert not verdict.passed
+    head = (
+        "kinematics: no IK solution at the goal within the joint limits: the best of 8 seeds ends "
+    )
+    assert verdict.reason.startswith(head), verdict.reason
+    best = float(verdict.reason[len(head) :].split(" m")[0])
+    assert best > 0.5  # far out of reach, not a near miss
+    assert verdict.reason.endswith("the start is reached by 8 of 8 seeds")
+
+
 def _horizontal_arm(library):
     """B-J1-L1-J1-L1-EE1 at q = 0 and the force that loads its most loaded joint exactly to
     its limit."""

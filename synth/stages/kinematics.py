@@ -80,22 +80,26 @@ class KinematicsStage(Stage):
         # The check: each solution on the composition's URDF, through Pinocchio.
         verdicts = []
         for g, c in enumerate(group):
+            failed = next((label for label in labels if g not in converged[label]), None)
+            if failed is not None:
+                reached = len(converged["start"].get(g, ())) if failed == "goal" else None
+                reason = self._unreachable(failed, task, closest[failed][g], S, reached)
+                verdicts.append(Verdict(False, reason, c))
+                continue
             found: dict[str, list[np.ndarray]] = {}
+            robot = context.robot(c.composition)
             for label in labels:
-                if g in converged["goal"]:
-                    waypoint = task.start if label == "start" else task.goal
-                    robot = context.robot(c.composition)
-                    found[label] = self._verified(
-                        robot,
-                        task.target(waypoint),
-                        task.ik_settings(waypoint),
-                        converged[label][g],
-                        seeds[label][:, g * S : (g + 1) * S].T,
-                    )
-                if not found.get(label):
-                    verdicts.append(
-                        Verdict(False, self._reason(label, task, closest[label].get(g), S), c)
-                    )
+                waypoint = task.start if label == "start" else task.goal
+                found[label] = self._verified(
+                    robot,
+                    task.target(waypoint),
+                    task.ik_settings(waypoint),
+                    converged[label][g],
+                    seeds[label][:, g * S : (g + 1) * S].T,
+                )
+                if not found[label]:
+                    reason = self._unverified(label, task, len(converged[label][g]), S)
+                    verdicts.append(Verdict(False, reason, c))
                     break
             else:
                 verdicts.append(
@@ -128,14 +132,25 @@ class KinematicsStage(Stage):
         return kept
 
     @staticmethod
-    def _reason(label: str, task: Task, closest: float | None, seeds: int) -> str:
+    def _unreachable(
+        label: str, task: Task, closest: float, seeds: int, start_reached: int | None
+    ) -> str:
+        """The reason for a target no seed reached: which one, and how close the best came."""
         wp = task.start if label == "start" else task.goal
-        if closest is None or closest <= wp.tolerance:
-            return (
-                f"kinematics: no IK solution at the {label} passes the check on the URDF "
-                "(Pinocchio FK, limits, orientation)"
-            )
-        return (
+        reason = (
             f"kinematics: no IK solution at the {label} within the joint limits: the best of "
             f"{seeds} seeds ends {closest:.4f} m away (tolerance {wp.tolerance:g} m)"
+        )
+        if start_reached is not None:
+            reason += f"; the start is reached by {start_reached} of {seeds} seeds"
+        return reason
+
+    @staticmethod
+    def _unverified(label: str, task: Task, converged: int, seeds: int) -> str:
+        """The reason for a target whose screened solutions all fail the check on the URDF."""
+        wp = task.start if label == "start" else task.goal
+        check = "Pinocchio FK, limits" + (", orientation" if wp.rpy is not None else "")
+        return (
+            f"kinematics: no IK solution at the {label} passes the check on the URDF ({check}): "
+            f"{converged} of {seeds} seeds reach it in the screen, none is confirmed"
         )
