@@ -10,10 +10,10 @@ sampler here:
 2. walks every solution found a random step along the null space of its TCP Jacobian and
    projects the step back onto the target with the same IK, in rounds (a redundant arm's
    self-motion manifold is covered by these walks, not only by the random seeds);
-3. keeps a solution only when Pinocchio's FK on the composition's URDF confirms it
-   (:func:`synth.ik.verify`: error within the tolerance, within the joint limits), it differs from
-   every kept one (:func:`synth.ik.distinct`) and it passes the caller's ``accept`` predicate
-   (collision-free, payload held, ...).
+3. keeps a solution only when it differs from every one seen before (as
+   :func:`synth.ik.distinct`, vectorised), Pinocchio's FK on the composition's URDF confirms it
+   (:func:`synth.ik.verify`: error within the tolerance, within the joint limits) and it passes
+   the caller's ``accept`` predicate (collision-free, payload held, ...).
 
 The screen is position-only; a target with an orientation is polished with the Pinocchio solver
 (:func:`synth.ik.solve_from`) on the full 6-D error, and its walks use the 6-row Jacobian.
@@ -33,7 +33,6 @@ from synth.chain import ChainBatch, ChainSpec
 from synth.ik import (
     IKSettings,
     Target,
-    distinct,
     draw_seeds,
     joint_variables,
     solve_batch,
@@ -123,6 +122,7 @@ def search_solutions(
     random = draw_seeds(robot.lower, robot.upper, seeds, rng) if seeds > 0 else np.empty((0, 0))
     q0 = np.array(first + list(random)).reshape(-1, robot.nq)
     tried, best_error = 0, np.inf
+    seen = _Seen(robot.nq, separation)
     for round_ in range(rounds + 1):
         if len(q0) == 0:
             break
@@ -130,9 +130,7 @@ def search_solutions(
         tried += len(q0)
         best_error = min(best_error, error)
         for q in candidates:
-            if not verify(robot, target, q, settings)[0]:
-                continue
-            if not (distinct(accepted, q, separation) and distinct(rejected, q, separation)):
+            if not seen.add(q) or not verify(robot, target, q, settings)[0]:
                 continue
             (accepted if accept is None or accept(q) else rejected).append(q)
             if len(accepted) >= count:
@@ -178,6 +176,26 @@ def sample_solutions(
     return list(found.accepted)
 
 
+class _Seen:
+    """The configurations seen so far, for a vectorised version of :func:`synth.ik.distinct`."""
+
+    def __init__(self, nq: int, separation: float):
+        self._q = np.empty((64, nq))
+        self._count = 0
+        self._separation = separation
+
+    def add(self, q: np.ndarray) -> bool:
+        """Record q; False when it is within ``separation`` (inf-norm) of one seen before."""
+        seen = self._q[: self._count]
+        if self._count and np.min(np.max(np.abs(seen - q), axis=1)) <= self._separation:
+            return False
+        if self._count == len(self._q):
+            self._q = np.concatenate([self._q, np.empty_like(self._q)])
+        self._q[self._count] = q
+        self._count += 1
+        return True
+
+
 def _project(
     robot: Robot, chain: ChainSpec, target: Target, settings: IKSettings, q0: np.ndarray
 ) -> tuple[list[np.ndarray], float]:
@@ -215,18 +233,19 @@ def _walk(
     rows = 3 if target.rotation is None else 6
     if robot.nq <= rows or not origins:
         return np.empty((0, robot.nq))
+    Q = np.array(origins)
+    batch = ChainBatch.stack([chain], len(Q))
+    p_tcp, joint_origins, axes = batch.forward(Q.T)
+    J = batch.jacobian(p_tcp, joint_origins, axes)  # (n, 3, k), position rows
+    if rows == 6:
+        J = np.concatenate([J, np.where(batch.prismatic[:, None, :], 0.0, axes)], axis=1)
+    _, s, Vt = np.linalg.svd(J.transpose(2, 1, 0), full_matrices=True)  # Vt: (k, n, n)
+    null = np.ones((len(Q), robot.nq), dtype=bool)
+    null[:, :rows] = s <= 1e-9 * np.maximum(1.0, s[:, :1])
+    z = rng.standard_normal((len(Q), robot.nq)) * null
+    direction = np.einsum("ki,kij->kj", z, Vt)
+    size = np.max(np.abs(direction), axis=1, keepdims=True)
+    length = rng.uniform(step[0], step[1], size=(len(Q), 1))
+    moved = Q + direction * (length / np.maximum(size, 1e-300))
     var = joint_variables(robot)
-    out = []
-    for q in origins:
-        J = robot.jacobian(q)[:rows]
-        _, s, Vt = np.linalg.svd(J)
-        rank = int(np.sum(s > 1e-9 * max(1.0, float(s[0]))))
-        null = Vt[rank:]  # orthonormal rows spanning the null space
-        direction = rng.standard_normal(len(null)) @ null
-        size = float(np.max(np.abs(direction)))
-        if size < 1e-12:
-            continue
-        length = rng.uniform(*step)
-        moved = var.wrap(q + direction * (length / size))  # full turns wrap, others clip
-        out.append(np.clip(moved, robot.lower, robot.upper))
-    return np.array(out).reshape(-1, robot.nq)
+    return np.clip(var.wrap(moved), robot.lower, robot.upper)  # full turns wrap, others clip
