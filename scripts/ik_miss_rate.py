@@ -13,6 +13,7 @@ import argparse
 import time
 
 import numpy as np
+from scipy.stats import beta
 
 from synth.composition import Enumeration
 from synth.ik import draw_seeds, solve
@@ -114,13 +115,10 @@ def main() -> None:
             print(f"  missed: {name}")
 
 
-def _upper(k: int, n: int) -> float:
-    """One-sided 95 % upper confidence bound of a binomial rate (Clopper-Pearson for k = 0,
-    normal approximation otherwise)."""
-    if k == 0:
-        return 1.0 - 0.05 ** (1.0 / n)
-    p = k / n
-    return min(1.0, p + 1.645 * (p * (1 - p) / n) ** 0.5)
+def _upper(k: int, n: int, level: float = 0.95) -> float:
+    """Exact (Clopper-Pearson) one-sided upper confidence bound of a binomial rate: the p at
+    which k or fewer successes in n trials have probability 1 - level."""
+    return 1.0 if k >= n else float(beta.ppf(level, k + 1, n - k))
 
 
 if __name__ == "__main__":

@@ -108,10 +108,18 @@ def test_static_passes_a_torque_exactly_at_the_limit(library):
         )
         candidate = Candidate(replace(composition, index=1), q_start=(q,), q_goal=(q,))
         verdict = StaticStage().evaluate([candidate], task, Context())[0]
-        assert verdict.passed is passes, verdict.reason
-        if not passes:
-            assert verdict.reason.startswith("static: joint ")
-            assert "> 80 N m at the start" in verdict.reason
+        if passes:
+            assert verdict.passed, verdict.reason
+            assert np.array_equal(verdict.candidate.q_start[0], q)  # kept as it is
+            continue
+        # q no longer holds; the load-aware search may find another configuration that does
+        if verdict.passed:
+            for x in verdict.candidate.q_start + verdict.candidate.q_goal:
+                assert np.max(np.abs(x - q)) > 1e-3
+                tau = robot.static_torques(x, task.force)
+                assert np.all(np.abs(tau) <= robot.effort * (1 + 1e-9))
+        else:
+            assert verdict.reason.startswith("static: no configuration found at the start")
 
 
 def test_static_keeps_only_the_solutions_that_hold(library):
