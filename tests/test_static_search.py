@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from synth.chain import ChainBatch, ChainSpec
 from synth.composition import Enumeration, parse_composition
@@ -61,16 +62,20 @@ def test_a_composition_whose_kept_solutions_are_overloaded_now_passes(library):
     assert verdict.candidate.data["static_search_starts"]["goal"] > 0
 
 
-def test_a_composition_that_cannot_hold_the_payload_is_still_rejected(library):
+@pytest.mark.parametrize("module_gravity", [False, True])
+def test_a_composition_that_cannot_hold_the_payload_is_still_rejected(library, module_gravity):
     """Joint 1's axis and origin are fixed in the base frame, so at a TCP position p its torque
     ``-a_1 . ((p - o_1) x f)`` is the same for every configuration: with a horizontal force
-    scaled to 1.25 times its limit no configuration holds, however redundant the arm."""
+    scaled to 1.25 times its limit no configuration holds, however redundant the arm. Joint 1
+    is vertical, so the modules' own weight adds nothing to it (the stage's other search path,
+    with the modules' weight, must reject as well)."""
     composition = parse_composition(MISSED, library)
     robot = Robot.from_composition(composition)
     q = np.random.default_rng(3).uniform(robot.lower, robot.upper)
     p = robot.tcp_position(q)
     J = robot.jacobian(np.zeros(robot.nq))
     axis = J[3:, 0]
+    assert np.allclose(axis, [0.0, 0.0, 1.0])
     origin_to_p = p - robot.model.jointPlacements[1].translation
     per_newton = -axis @ np.cross(origin_to_p, [0.0, 1.0, 0.0])
     force = 1.25 * robot.effort[0] / per_newton
@@ -80,6 +85,7 @@ def test_a_composition_that_cannot_hold_the_payload_is_still_rejected(library):
         goal=Waypoint(tuple(p)),
         force=(0.0, float(force), 0.0),
         obstacles=(),
+        module_gravity=module_gravity,
     )
     context = Context()
     (kinematics,) = KinematicsStage().evaluate([Candidate(composition)], task, context)
@@ -90,9 +96,12 @@ def test_a_composition_that_cannot_hold_the_payload_is_still_rejected(library):
         "static: no configuration found at the start that holds the payload after 8 kept IK "
         "solutions, "
     ), verdict.reason
-    assert verdict.reason.endswith(
-        f"joint 1 needs {1.25 * robot.effort[0]:.1f} N m > 80 N m (ratio 1.250)"
-    )
+    ratio = float(verdict.reason.rsplit("(ratio ", 1)[1].rstrip(")"))
+    assert ratio >= 1.25 - 1e-3  # joint 1 alone needs 1.25 of its limit everywhere
+    if not module_gravity:  # the least loaded configuration is then limited by joint 1 alone
+        assert verdict.reason.endswith(
+            f"joint 1 needs {1.25 * robot.effort[0]:.1f} N m > 80 N m (ratio 1.250)"
+        )
 
 
 def test_batched_load_ratios_equal_pinocchio_torques(library):
