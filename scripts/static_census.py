@@ -3,7 +3,8 @@ hold the payload at both targets after all?
 
 Runs the funnel to the static stage, then, for EVERY static rejection, an exhaustive
 load-aware search independent of the stage's own: from ``--starts`` uniform random
-configurations per target, scipy's least squares brings the TCP onto the target, then SLSQP
+configurations per target, the Pinocchio IK (:func:`synth.ik.solve_from`, not the stage's
+batched screen) brings the TCP onto the target, then SLSQP
 minimises the worst load ratio t = max_i |tau_i| / tau_max_i subject to the TCP on the target
 and the joint limits. The torques come from Pinocchio's RNEA (``computeStaticTorque`` with the
 payload as an external force on the TCP's joint), not from the stage's J^T F; a configuration
@@ -27,10 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 import yourdfpy
-from scipy.optimize import least_squares, minimize
+from scipy.optimize import minimize
 from scipy.stats import beta
 
 from synth.composition import Enumeration
+from synth.ik import Target, solve_from
 from synth.library import load_library
 from synth.robot import Robot
 from synth.stages import Candidate, Context, KinematicsStage, ReachStage, StaticStage
@@ -83,6 +85,7 @@ def search_target(robot: Robot, torques: Rnea, label: str, starts: int, seed: in
     stops at the first configuration that holds the payload."""
     waypoint = TASK.start if label == "start" else TASK.goal
     p_target = TASK.target(waypoint).position
+    settings = TASK.ik_settings(waypoint)
     effort, lower, upper, n = robot.effort, robot.lower, robot.upper, robot.nq
     rng = np.random.default_rng(
         [
@@ -97,17 +100,10 @@ def search_target(robot: Robot, torques: Rnea, label: str, starts: int, seed: in
 
     for k in range(starts):
         q0 = rng.uniform(lower, upper)
-        fit = least_squares(
-            lambda q: tcp(q) - p_target,
-            q0,
-            jac=lambda q: robot.jacobian(np.clip(q, lower, upper))[:3],
-            bounds=(lower, upper),
-            method="dogbox",
-            max_nfev=60,
-        )
-        if np.linalg.norm(tcp(fit.x) - p_target) > 1e-3:
+        fit, _, _, ok = solve_from(robot, Target(p_target), q0, settings)
+        if not ok:
             continue
-        x0 = np.concatenate([fit.x, [np.max(np.abs(torques(fit.x)) / effort)]])
+        x0 = np.concatenate([fit, [np.max(np.abs(torques(fit)) / effort)]])
         result = minimize(
             lambda x: x[n],
             x0,
@@ -202,13 +198,22 @@ def main() -> None:
     parser.add_argument("--limit", type=int, default=0, help="first N rejections only (0: all)")
     args = parser.parse_args()
     rejected, seen, seconds = static_rejections(TASK)
-    print(f"static stage: {seen} candidates, {len(rejected)} rejected, {seconds:.1f} s")
+    print(f"static stage: {seen} candidates, {len(rejected)} rejected, {seconds:.1f} s", flush=True)
     if args.limit:
         rejected = rejected[: args.limit]
     jobs = [(name, label, args.starts, args.seed) for name, label in rejected]
     started = time.perf_counter()
     with multiprocessing.get_context("fork").Pool(args.workers) as pool:
-        results = list(pool.imap_unordered(census_one, jobs, chunksize=4))
+        results = []
+        for result in pool.imap_unordered(census_one, jobs, chunksize=2):
+            results.append(result)
+            if len(results) % 50 == 0:
+                held = sum(r[2] for r in results)
+                elapsed = time.perf_counter() - started
+                print(
+                    f"  {len(results)} of {len(jobs)} done, {held} hold, {elapsed:.0f} s",
+                    flush=True,
+                )
     results.sort()
     misses = [r for r in results if r[2]]
     rejected_ratio = np.array([r[3][r[1]] for r in results])
