@@ -10,7 +10,7 @@ configuration q on the target (TCP within the tolerance) that minimises the wors
 2. ``rounds`` times: the ``elite`` least loaded solutions of each target each take ``walks``
    random steps along the null space of their TCP Jacobian (lengths log-uniform in ``step``), and
    the steps are projected back onto the target with the same IK;
-3. a target stops as soon as one of its solutions holds (ratio <= 1 + 1e-9).
+3. a target stops as soon as ``want`` of its solutions hold (ratio <= 1 + 1e-9).
 
 Every target of one call shares the batch (all chains have the same number of joints), so a
 round costs one batched IK whatever the number of targets. The torques here come from the
@@ -147,6 +147,7 @@ def search_holding_batch(
     moment: np.ndarray,
     settings: IKSettings,
     budget: HoldingBudget = HoldingBudget(),
+    want: int = 1,
 ) -> list[HoldingResult]:
     """The least loaded configurations at each target (chains with the same number of joints).
 
@@ -156,6 +157,7 @@ def search_holding_batch(
         moment: n [N m], its moment.
         settings: IK tolerance and iterations (shared by all targets).
         budget: Seeds and walks per target.
+        want: A target stops once this many of its solutions hold.
 
     Returns:
         One result per target, in order.
@@ -169,7 +171,7 @@ def search_holding_batch(
         np.concatenate([t.starts.reshape(-1, t.chain.n), _seeds(t, budget.seeds)]) for t in targets
     ]
     for round_ in range(budget.rounds + 1):
-        open_ = [i for i in range(T) if not holding[i] and len(q0[i])]
+        open_ = [i for i in range(T) if len(holding[i]) < want and len(q0[i])]
         if not open_:
             break
         owner = np.concatenate([np.full(len(q0[i]), i) for i in open_])
@@ -190,7 +192,7 @@ def search_holding_batch(
         if round_ == budget.rounds:
             break
         q0 = [np.empty((0, t.chain.n)) for t in targets]
-        elites = {i: _elite(pool[i], budget.elite) for i in open_ if not holding[i]}
+        elites = {i: _elite(pool[i], budget.elite) for i in open_ if len(holding[i]) < want}
         walkers = [i for i, e in elites.items() if e and targets[i].chain.n > 3]
         if not walkers:
             continue

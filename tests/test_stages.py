@@ -196,8 +196,10 @@ def test_static_relieves_an_overloaded_redundant_arm(library):
     candidate = Candidate(composition, q_start=(held[0],), q_goal=(overloaded,))
     verdict = StaticStage().evaluate([candidate], task, Context())[0]
     assert verdict.passed, verdict.reason
-    (relieved,) = verdict.candidate.q_goal
-    assert np.linalg.norm(robot.tcp_position(relieved) - target.position) <= 1e-4
-    assert robot.within_limits(relieved)
-    assert np.all(np.abs(holding_torques(robot, task, relieved)) <= robot.effort * (1 + 1e-9))
+    assert verdict.candidate.q_goal
+    for relieved in verdict.candidate.q_goal:
+        assert np.linalg.norm(robot.tcp_position(relieved) - target.position) <= 1e-4
+        assert robot.within_limits(relieved)
+        tau = holding_torques(robot, task, relieved)
+        assert np.all(np.abs(tau) <= robot.effort * (1 + 1e-9))
     assert verdict.candidate.data["static_relieved"] == 1

@@ -75,6 +75,9 @@ SEARCH_ROUNDS = 2
 """Null-space walk rounds of the solution-set search (orientation targets, modules' weight)."""
 BUDGET = HoldingBudget()
 """The batched load-aware search's budget per overloaded target (position targets)."""
+KEEP_SEPARATION = 0.05
+"""Holding configurations the search keeps (up to ``max_solutions``) differ by more than this
+in some joint [rad | m], so that the path stage gets different pairs to try."""
 RELIEF_AFTER = 2
 """Local minimax refinements (SLSQP, :mod:`synth.minimax`) from the least loaded configurations
 the batched search found..."""
@@ -153,8 +156,9 @@ class HoldSearch:
     """The outcome of the load-aware search at one target.
 
     Attributes:
-        found: A verified configuration at the target that holds the payload, or None.
-        least: The least loaded verified configuration seen (``found`` when there is one).
+        found: Verified configurations at the target that hold the payload, least loaded
+            first (empty when none was found).
+        least: The least loaded verified configuration seen (``found[0]`` when there is one).
         tau: Its holding torques [N m | N].
         solutions: Distinct verified solutions whose loads were compared.
         starts: IK starts run by the solution-set search (0 when a descent succeeded first).
@@ -162,7 +166,7 @@ class HoldSearch:
         method: The search's budget in words, for reasons.
     """
 
-    found: np.ndarray | None
+    found: tuple[np.ndarray, ...]
     least: np.ndarray
     tau: np.ndarray
     solutions: int
@@ -203,7 +207,8 @@ def search_holding(
         least = found if found is not None else pool[0]
         tau = holding_torques(robot, task, least)
         method = f"{SEARCH_SEEDS} seeds, {SEARCH_ROUNDS} null-space walk rounds"
-        return HoldSearch(found, least, tau, len(pool), starts, descents, method)
+        held = () if found is None else (found,)
+        return HoldSearch(held, least, tau, len(pool), starts, descents, method)
 
     found = descend(ranked)
     if found is not None:
@@ -259,7 +264,9 @@ def search_holding_many(
             )
             for k in members
         ]
-        results = search_holding_batch(targets, force, moment, settings, budget)
+        results = search_holding_batch(
+            targets, force, moment, settings, budget, want=settings.max_solutions
+        )
         found.update(zip(members, results, strict=True))
     method = (
         f"{budget.seeds} seeds, {budget.rounds} rounds of {budget.elite} x {budget.walks} "
@@ -268,14 +275,14 @@ def search_holding_many(
     out = []
     for k, (robot, solutions, _) in enumerate(items):
         result = found[k]
-        confirmed = next(
-            (
-                q
-                for q in result.holding
-                if verify(robot, target, q, settings)[0] and holds_payload(robot, task, q)
-            ),
-            None,
-        )
+        held: list[np.ndarray] = []
+        for q in result.holding:
+            if len(held) == settings.max_solutions:
+                break
+            ok = verify(robot, target, q, settings)[0] and holds_payload(robot, task, q)
+            if ok and distinct(held, q, KEEP_SEPARATION):
+                held.append(q)
+        confirmed = held[0] if held else None
         pool = list(result.least) or list(solutions)
         descents = 0
         if confirmed is None and result.ratio <= RELIEF_BELOW:
@@ -286,11 +293,12 @@ def search_holding_many(
                 )
                 if refined is not None and holds_payload(robot, task, refined[0]):
                     confirmed = refined[0]
+                    held = [confirmed]
                     break
         least = confirmed if confirmed is not None else pool[0]
         tau = holding_torques(robot, task, least)
         out.append(
-            HoldSearch(confirmed, least, tau, result.solutions, result.starts, descents, method)
+            HoldSearch(tuple(held), least, tau, result.solutions, result.starts, descents, method)
         )
     return out
 
@@ -331,12 +339,12 @@ class StaticStage(Stage):
                 overloaded, self._search(overloaded, candidates, robots, task, label), strict=True
             ):
                 searched[i][label] = search.starts
-                if search.found is None:
+                if not search.found:
                     solutions = candidates[i].q_start if label == "start" else candidates[i].q_goal
                     rejected[i] = self._reason(robots[i], label, len(solutions), search)
                 else:
-                    kept[i][label] = [search.found]
-                    margins[i][label] = _peak(robots[i], task, search.found)
+                    kept[i][label] = list(search.found)
+                    margins[i][label] = _peak(robots[i], task, search.found[0])
         verdicts = []
         for i, c in enumerate(candidates):
             if i in rejected:
