@@ -52,6 +52,38 @@ def test_kinematics_rejects_a_target_out_of_the_workspace(library):
     assert ok.passed and len(ok.candidate.q_start) >= 1 and len(ok.candidate.q_goal) >= 1
 
 
+def test_kinematics_names_the_goal_when_only_the_goal_is_out_of_reach(library):
+    """The column reaches its start (0, 0, 2.4) but never the goal: the reason names the goal
+    and its best error, which for a TCP fixed at (0, 0, 2.4) is |goal - (0, 0, 2.4)|."""
+    goal = (1.0, 0.0, 1.0)
+    task = replace(
+        Task.default(), start=Waypoint((0.0, 0.0, 2.4)), goal=Waypoint(goal), obstacles=()
+    )
+    verdict = KinematicsStage().evaluate(
+        [_candidate(library, "B-J1-L2-J1-L2-EE1")], task, Context()
+    )[0]
+    assert not verdict.passed
+    expected = float(np.linalg.norm(np.subtract(goal, (0.0, 0.0, 2.4))))
+    assert verdict.reason == (
+        "kinematics: no IK solution at the goal within the joint limits: the best of 8 seeds "
+        f"ends {expected:.4f} m away (tolerance 0.0001 m); the start is reached by 8 of 8 seeds"
+    )
+
+
+def test_kinematics_reason_of_a_paper_composition_that_misses_only_the_goal(library):
+    """Issue 7's example: every seed reaches the start, none the goal."""
+    candidate = _candidate(library, "B-J2-L1-J1-L1-J1-L3-J2-L2-EE2")
+    verdict = KinematicsStage().evaluate([candidate], Task.default(), Context())[0]
+    assert not verdict.passed
+    head = (
+        "kinematics: no IK solution at the goal within the joint limits: the best of 8 seeds ends "
+    )
+    assert verdict.reason.startswith(head), verdict.reason
+    best = float(verdict.reason[len(head) :].split(" m")[0])
+    assert best > 0.5  # far out of reach, not a near miss
+    assert verdict.reason.endswith("the start is reached by 8 of 8 seeds")
+
+
 def _horizontal_arm(library):
     """B-J1-L1-J1-L1-EE1 at q = 0 and the force that loads its most loaded joint exactly to
     its limit."""
@@ -76,10 +108,18 @@ def test_static_passes_a_torque_exactly_at_the_limit(library):
         )
         candidate = Candidate(replace(composition, index=1), q_start=(q,), q_goal=(q,))
         verdict = StaticStage().evaluate([candidate], task, Context())[0]
-        assert verdict.passed is passes, verdict.reason
-        if not passes:
-            assert verdict.reason.startswith("static: joint ")
-            assert "> 80 N m at the start" in verdict.reason
+        if passes:
+            assert verdict.passed, verdict.reason
+            assert np.array_equal(verdict.candidate.q_start[0], q)  # kept as it is
+            continue
+        # q no longer holds; the load-aware search may find another configuration that does
+        if verdict.passed:
+            for x in verdict.candidate.q_start + verdict.candidate.q_goal:
+                assert np.max(np.abs(x - q)) > 1e-3
+                tau = robot.static_torques(x, task.force)
+                assert np.all(np.abs(tau) <= robot.effort * (1 + 1e-9))
+        else:
+            assert verdict.reason.startswith("static: no configuration found at the start")
 
 
 def test_static_keeps_only_the_solutions_that_hold(library):
@@ -156,8 +196,10 @@ def test_static_relieves_an_overloaded_redundant_arm(library):
     candidate = Candidate(composition, q_start=(held[0],), q_goal=(overloaded,))
     verdict = StaticStage().evaluate([candidate], task, Context())[0]
     assert verdict.passed, verdict.reason
-    (relieved,) = verdict.candidate.q_goal
-    assert np.linalg.norm(robot.tcp_position(relieved) - target.position) <= 1e-4
-    assert robot.within_limits(relieved)
-    assert np.all(np.abs(holding_torques(robot, task, relieved)) <= robot.effort * (1 + 1e-9))
+    assert verdict.candidate.q_goal
+    for relieved in verdict.candidate.q_goal:
+        assert np.linalg.norm(robot.tcp_position(relieved) - target.position) <= 1e-4
+        assert robot.within_limits(relieved)
+        tau = holding_torques(robot, task, relieved)
+        assert np.all(np.abs(tau) <= robot.effort * (1 + 1e-9))
     assert verdict.candidate.data["static_relieved"] == 1
