@@ -224,7 +224,10 @@ def run(
     planner: Annotated[
         str | None,
         typer.Option(
-            help="Obstacle planner: proposed, rrt or both (default: the task's).",
+            help=(
+                "Obstacle planner: proposed, rrt, cascade (the task's planner.cascade in turn) "
+                "or both (cascade, and TS-RRT beside it); default: the task's."
+            ),
             show_default=False,
         ),
     ] = None,
@@ -253,9 +256,12 @@ def run(
         f"task {t.name!r}, library {lib.name!r}: {result.total} compositions, "
         f"{result.workers} worker(s)"
     )
-    typer.echo(table_ii(result.stages, result.total, paper=t.is_default()))
-    from synth.report import planner_comparison
+    from synth.report import planner_comparison, planner_table, planner_tally
 
+    tally = planner_tally(result.records.values())
+    typer.echo(table_ii(result.stages, result.total, paper=t.is_default(), planners=tally))
+    if tally:
+        typer.echo(planner_table(tally))
     comparison = planner_comparison(result)
     if comparison:
         typer.echo(comparison)

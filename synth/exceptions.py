@@ -73,5 +73,10 @@ class MissingExtraError(SynthError):
     """An optional dependency is not installed; the message names the extra to install."""
 
 
+class MissingDependencyError(SynthError):
+    """A runtime dependency cannot be imported (e.g. no wheel for this platform); the message
+    names what to install."""
+
+
 class VerificationError(SynthError):
     """An internal consistency check failed (a certified path fails its fine re-check): a bug."""

@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from synth.results import StageSummary
+from synth.results import Record, StageSummary
+
+PLANNER_LABELS = {
+    "proposed": "proposed planner",
+    "rrtconnect": "OMPL RRTConnect",
+    "bitstar": "OMPL BIT*",
+    "rrt": "TS-RRT",
+}
 
 PAPER_TOTAL = 18660
 PAPER_TABLE_II: tuple[tuple[str, str, int, float], ...] = (
@@ -34,29 +41,109 @@ def paper_reference() -> dict[str, Any]:
     }
 
 
+def planner_tally(records: Iterable[Record]) -> dict[str, Any]:
+    """Per planner of the obstacles stage's cascade: compositions it was tried on, solved, and
+    the seconds it spent (summed over compositions, in the workers), on all and on those no
+    planner of the cascade solved; plus the cascade's and TS-RRT's counts and their union.
+    Empty when the obstacles stage did not run a cascade."""
+    planners: dict[str, dict[str, float]] = {}
+    cascade = rrt = either = 0
+    ran = False
+    order: list[str] = []
+    for record in records:
+        entry = record.data.get("obstacles")
+        baseline = record.data.get("obstacles:rrt")
+        rrt_ok = isinstance(baseline, dict) and bool(baseline.get("passed"))
+        rrt += rrt_ok
+        if not isinstance(entry, dict) or entry.get("planner") != "cascade":
+            continue
+        ran = True
+        order = order or list(entry.get("order", []))
+        solved = entry.get("solved_by") is not None
+        cascade += solved
+        either += solved or rrt_ok
+        for step in entry.get("steps", []):
+            tally = planners.setdefault(
+                step["planner"], {"tried": 0, "solved": 0, "seconds": 0.0, "unsolved_seconds": 0.0}
+            )
+            tally["tried"] += 1
+            tally["solved"] += bool(step["ok"])
+            tally["seconds"] += float(step.get("seconds", 0.0))
+            if not solved:
+                tally["unsolved_seconds"] += float(step.get("seconds", 0.0))
+    if not ran:
+        return {}
+    rounded = {
+        name: {k: round(v, 3) if isinstance(v, float) else v for k, v in t.items()}
+        for name, t in planners.items()
+    }
+    return {"order": order, "planners": rounded, "cascade": cascade, "rrt": rrt, "any": either}
+
+
 def table_rows(
-    stages: Sequence[StageSummary], total: int, *, paper: bool
+    stages: Sequence[StageSummary],
+    total: int,
+    *,
+    paper: bool,
+    planners: Mapping[str, Any] | None = None,
 ) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of the Table II analogue (strings, ready to print)."""
+    """Header and rows of the Table II analogue (strings, ready to print).
+
+    With a cascade's ``planners`` tally (:func:`planner_tally`), the obstacles stage shows the
+    paper's planner alone (its count; its time is not separable from the stage's), the cascade,
+    TS-RRT and "solved by any" (cascade or TS-RRT)."""
     header = ["stage", "left", "time [s]", "stage [s]"]
     if paper:
         header += ["paper: left", "paper: time [s]", "speed-up"]
     reference = {n: (r, s) for n, _, r, s in PAPER_TABLE_II}
     rows = [["compositions (eq. 2)", str(total), "", ""] + (["18660", "", ""] if paper else [])]
+
+    def row(title: str, left: int, at: str, own: str, name: str, seconds: float) -> list[str]:
+        cells = [title, str(left), at, own]
+        if paper:
+            ref = reference.get(name)
+            if ref is None:
+                cells += ["", "", ""]
+            else:
+                speedup = f"{ref[1] / seconds:.0f}x" if seconds > 0 else ""
+                cells += [str(ref[0]), f"{ref[1]:g}", speedup]
+        return cells
+
+    tally = planners or {}
     for s in stages:
         title = TITLES.get(s.name, s.name)
+        at, own = f"{s.seconds:.2f}", f"{s.stage_seconds:.2f}"
+        if s.name == "obstacles" and tally:
+            proposed = tally["planners"].get("proposed")
+            if proposed is not None:
+                rows.append(row(TITLES["obstacles"], proposed["solved"], "", "", "obstacles", 0.0))
+            order = ", ".join(PLANNER_LABELS.get(p, p) for p in tally["order"])
+            rows.append(row(f"with obstacles: cascade ({order})", s.remaining, at, own, "-", 0))
+            continue
         if s.name == "obstacles" and not paper:
             title = "with obstacles"
-        row = [title, str(s.remaining), f"{s.seconds:.2f}", f"{s.stage_seconds:.2f}"]
-        if paper:
-            left, seconds = reference.get(s.name, (None, None))
-            if left is None or seconds is None:
-                row += ["", "", ""]
-            else:
-                speedup = f"{seconds / s.seconds:.0f}x" if s.seconds > 0 else ""
-                row += [str(left), f"{seconds:g}", speedup]
-        rows.append(row)
+        rows.append(row(title, s.remaining, at, own, s.name, s.seconds))
+    if tally and any(s.name == "obstacles:rrt" for s in stages):
+        rows.append(row("with obstacles: solved by any", tally["any"], "", "", "-", 0.0))
     return header, rows
+
+
+def planner_table(planners: Mapping[str, Any]) -> str:
+    """The cascade's planners: compositions tried and solved, and their seconds."""
+    if not planners:
+        return ""
+    header = ["obstacles stage planner", "tried", "solved", "seconds", "on unsolved [s]"]
+    rows = [
+        [
+            PLANNER_LABELS.get(name, name),
+            str(t["tried"]),
+            str(t["solved"]),
+            f"{t['seconds']:.2f}",
+            f"{t['unsolved_seconds']:.2f}",
+        ]
+        for name, t in planners["planners"].items()
+    ]
+    return format_table(header, rows)
 
 
 def format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -73,9 +160,15 @@ def format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join([line(header), rule, *(line(r) for r in rows)])
 
 
-def table_ii(stages: Sequence[StageSummary], total: int, *, paper: bool) -> str:
-    """The Table II analogue as text."""
-    return format_table(*table_rows(stages, total, paper=paper))
+def table_ii(
+    stages: Sequence[StageSummary],
+    total: int,
+    *,
+    paper: bool,
+    planners: Mapping[str, Any] | None = None,
+) -> str:
+    """The Table II analogue as text (see :func:`table_rows`)."""
+    return format_table(*table_rows(stages, total, paper=paper, planners=planners))
 
 
 def planner_comparison(result: Any) -> str:
@@ -86,6 +179,7 @@ def planner_comparison(result: Any) -> str:
         if (
             isinstance(a, dict)
             and isinstance(b, dict)
+            and a.get("solved_by", "proposed") == "proposed"
             and "path_length" in a
             and "path_length" in b
         ):

@@ -221,6 +221,9 @@ def explain_record(folder: Path | str, name: str) -> str:
             lines.append(f"  {len(record.data[key])} IK solution(s) at the {key[2:]}")
     for stage in ("obstacles", "obstacles:rrt"):
         entry = record.data.get(stage)
+        if isinstance(entry, dict) and entry.get("steps") and entry.get("planner") == "cascade":
+            lines.append(f"  {stage}: cascade of {len(entry['steps'])} step(s)")
+            lines.extend(_cascade_step(i, step) for i, step in enumerate(entry["steps"], 1))
         if isinstance(entry, dict) and "path_length" in entry:
             lines.append(
                 f"  {stage}: path {entry['path_length']:.3f} m, turning "
@@ -229,6 +232,19 @@ def explain_record(folder: Path | str, name: str) -> str:
         elif isinstance(entry, dict) and entry.get("reason"):
             lines.append(f"  {stage}: {entry['reason']}")
     return "\n".join(lines)
+
+
+def _cascade_step(number: int, step: Mapping[str, Any]) -> str:
+    """One line per planner of the cascade: outcome, work, start/goal sets."""
+    sets = ""
+    if "starts" in step:
+        (s_tried, s_valid), (g_tried, g_valid) = step["starts"], step["goals"]
+        sets = f", {s_valid} of {s_tried} starts and {g_valid} of {g_tried} goals valid"
+    outcome = "solved" if step["ok"] else f"failed: {step['reason']}"
+    return (
+        f"    {number}. {step['planner']} ({step.get('evaluations', 0)} evaluations, "
+        f"{step.get('seconds', 0.0):.3f} s{sets}): {outcome}"
+    )
 
 
 def _records_named(folder: Path, name: str) -> Iterator[Record]:

@@ -27,7 +27,8 @@ from synth.executor import (
 )
 from synth.library import ModuleLibrary, load_library
 from synth.path import JointPath
-from synth.report import paper_reference
+from synth.planning.ompl import load_ompl
+from synth.report import paper_reference, planner_tally
 from synth.results import (
     DATABASE,
     FORMAT,
@@ -50,8 +51,12 @@ def funnel_stages(task: Task) -> list[Stage]:
     """The stages for a task, cheapest first; the obstacle planners as the task asks."""
     stages: list[Stage] = [ReachStage(), KinematicsStage(), StaticStage(), PathStage()]
     method = task.planner.method
-    if method in ("proposed", "both"):
+    if method == "proposed":
         stages.append(ObstaclesStage("proposed"))
+    if method in ("cascade", "both"):
+        if set(task.planner.cascade) - {"proposed"}:
+            load_ompl()  # one clear line when OMPL is missing, before any work
+        stages.append(ObstaclesStage("cascade"))
     if method == "rrt":
         stages.append(ObstaclesStage("rrt"))
     if method == "both":
@@ -121,6 +126,7 @@ class SynthesisResult:
                 }
                 for s in self.stages
             ],
+            "planners": planner_tally(self.records.values()),
             "survivors": self.survivor_names,
             "workers": self.workers,
             "cores": os.cpu_count(),

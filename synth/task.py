@@ -22,8 +22,9 @@ from synth.exceptions import TaskError
 from synth.ik import IKSettings, Target
 from synth.transforms import rpy_matrix, transform
 
-Planner = Literal["proposed", "rrt", "both"]
-PLANNERS: tuple[str, ...] = ("proposed", "rrt", "both")
+Planner = Literal["proposed", "rrt", "cascade", "both"]
+PLANNERS: tuple[str, ...] = ("proposed", "rrt", "cascade", "both")
+CASCADE_PLANNERS: tuple[str, ...] = ("proposed", "rrtconnect", "bitstar")
 
 
 @dataclass(frozen=True)
@@ -57,9 +58,15 @@ class PlannerSettings:
     """Settings of the obstacle stage (Sec. III-C and IV).
 
     Attributes:
-        method: ``proposed`` (the avoidance planner), ``rrt`` (TS-RRT) or ``both``; the
-            survivors of the obstacles stage are those of the proposed planner unless the
-            method is ``rrt``.
+        method: ``proposed`` (the avoidance planner alone), ``rrt`` (TS-RRT alone),
+            ``cascade`` (the planners of ``cascade`` in turn) or ``both`` (the cascade, with
+            TS-RRT beside it as the paper's baseline).
+        cascade: The obstacles stage's planners, in order: ``proposed``, then OMPL's
+            ``rrtconnect`` and ``bitstar`` in joint space; a composition passes when one solves it.
+        budget: Evaluations (configurations whose collision distances are computed) each OMPL
+            planner may spend on one composition; a deterministic measure of work.
+        goal_samples: IK solutions sampled per target, beside the kept ones, for the start and
+            goal sets of the OMPL planners.
         extension: Margin by which an obstacle is extended to place intermediate points [m].
         max_intermediate: Most intermediate points the avoidance planner may insert.
         rrt_step: TS-RRT step in task space [m].
@@ -70,6 +77,9 @@ class PlannerSettings:
     """
 
     method: Planner = "both"
+    cascade: tuple[str, ...] = ("proposed", "rrtconnect")
+    budget: int = 20000
+    goal_samples: int = 32
     extension: float = 0.15
     max_intermediate: int = 6
     rrt_step: float = 0.05
@@ -424,6 +434,9 @@ class _Parser:
             "planner",
             {
                 "method",
+                "cascade",
+                "budget",
+                "goal_samples",
                 "extension",
                 "max_intermediate",
                 "rrt_step",
@@ -439,8 +452,25 @@ class _Parser:
             raise self.fail(
                 "planner.method", f"unknown planner {method!r}; valid: {', '.join(PLANNERS)}"
             )
+        cascade = pl.get("cascade", list(pd.cascade))
+        if (
+            not isinstance(cascade, list)
+            or not cascade
+            or any(c not in CASCADE_PLANNERS for c in cascade)
+            or len(set(cascade)) < len(cascade)
+        ):
+            raise self.fail(
+                "planner.cascade",
+                f"must be a list of distinct planners from {', '.join(CASCADE_PLANNERS)}, "
+                f"got {cascade!r}",
+            )
         planner = PlannerSettings(
             method=method,
+            cascade=tuple(cascade),
+            budget=self.integer(pl.get("budget", pd.budget), "planner.budget", 1),
+            goal_samples=self.integer(
+                pl.get("goal_samples", pd.goal_samples), "planner.goal_samples", 0
+            ),
             extension=self.number(
                 pl.get("extension", pd.extension), "planner.extension", minimum=0.0
             ),

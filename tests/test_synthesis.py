@@ -50,9 +50,15 @@ def test_identical_with_one_and_two_workers(runs):
         assert a == b
         for stage in ("obstacles", "obstacles:rrt"):
             if stage in record.data:
-                x, y = dict(record.data[stage]), dict(other.data[stage])
-                x.pop("seconds", None), y.pop("seconds", None)
-                assert x == y
+                assert _without_seconds(record.data[stage]) == _without_seconds(other.data[stage])
+
+
+def _without_seconds(value):
+    if isinstance(value, dict):
+        return {k: _without_seconds(v) for k, v in value.items() if k != "seconds"}
+    if isinstance(value, list):
+        return [_without_seconds(v) for v in value]
+    return value
 
 
 def test_every_rejection_has_a_reason_naming_its_stage(runs):

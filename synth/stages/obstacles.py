@@ -1,4 +1,12 @@
-"""Stage 5, obstacles: a collision-free path with the avoidance planner or with TS-RRT.
+"""Stage 5, obstacles: a collision-free path from a cascade of planners, or with TS-RRT.
+
+The cascade (``planner.cascade``) runs the paper's avoidance planner first (fast, smooth
+paths); the compositions it cannot solve go to OMPL's sampling planners in joint space
+(:mod:`synth.planning.ompl`), which connect any valid start configuration to any valid goal
+configuration of sets that hold the kept IK solutions and ``goal_samples`` more per target
+(:mod:`synth.planning.goals`). A composition passes when one planner solves it; its record
+lists every planner's step (success, reason, evaluations, time), and its reason, when none
+does, names each planner's failure and how many start and goal configurations were tried.
 
 Every path a planner returns is re-checked independently of the planner: sampled at
 ``dt / check_factor`` (and at its via points), with Coal's exact distances, the joint limits
@@ -20,6 +28,9 @@ from synth.exceptions import VerificationError
 from synth.ik import seed_rng
 from synth.path import JointPath, sample_times
 from synth.planner import PlanResult, plan_avoiding
+from synth.planning.edges import EdgeChecker
+from synth.planning.goals import ConfigurationSet, configuration_set
+from synth.planning.ompl import LABELS, load_ompl, plan_between
 from synth.robot import Robot
 from synth.rrt import ts_rrt
 from synth.stages.base import (
@@ -34,7 +45,7 @@ from synth.stages.path import check_path, solution_pairs
 from synth.stages.static import holding_torques
 from synth.task import Task
 
-PlannerName = Literal["proposed", "rrt"]
+PlannerName = Literal["proposed", "rrt", "cascade"]
 
 
 def task_obstacles(task: Task) -> list[Obstacle]:
@@ -164,9 +175,14 @@ def start_pair(
     raise AssertionError("unreachable: some start and some goal solution are free")
 
 
+def _seed(task: Task, name: str, planner: str) -> int:
+    """A seed for OMPL's generators (1 .. 2**31 - 1) from the composition's own generator."""
+    return int(seed_rng(task.seed, f"{name}:{planner}:ompl").integers(1, 2**31 - 1))
+
+
 class ObstaclesStage(PerCandidateStage):
-    """Plans with the avoidance planner (``proposed``) or TS-RRT (``rrt``) from the start and
-    goal solutions of the obstacle-free path, then re-checks the path finely."""
+    """Plans with the cascade (``cascade``: ``planner.cascade`` in turn), the avoidance planner
+    alone (``proposed``) or TS-RRT (``rrt``), then re-checks the path finely."""
 
     title = "with obstacles"
     chunk = 2
@@ -175,54 +191,149 @@ class ObstaclesStage(PerCandidateStage):
         self.planner = planner
         self.baseline = baseline
         self.name = "obstacles:rrt" if baseline else "obstacles"
-        self.title = f"with obstacles: {'TS-RRT' if planner == 'rrt' else 'proposed planner'}"
+        titles = {"rrt": "TS-RRT", "proposed": "proposed planner", "cascade": "cascade"}
+        self.title = f"with obstacles: {titles[planner]}"
+
+    def order(self, task: Task) -> tuple[str, ...]:
+        """The planners this stage runs, in order."""
+        if self.planner == "cascade":
+            return task.planner.cascade
+        return (self.planner,)
+
+    def evaluate(self, candidates: Any, task: Task, context: Context) -> list[Verdict]:
+        if any(p in LABELS for p in self.order(task)):
+            load_ompl()  # one clear line when OMPL is missing, before any work
+        return super().evaluate(candidates, task, context)
 
     def evaluate_one(self, candidate: Candidate, task: Task, context: Context) -> Verdict:
         robot = context.robot(candidate.composition)
         collisions = collision_model(robot, task)
         assert candidate.path is not None, "the path stage passes only candidates with a path"
+        steps: list[dict[str, Any]] = []
+        sets: list[ConfigurationSet] = []
+        for planner in self.order(task):
+            started = time.perf_counter()
+            if planner in LABELS:
+                result, found = self._sampling(planner, candidate, robot, collisions, task, sets)
+            else:
+                result, found = self._paper(planner, candidate, robot, collisions, task)
+            found["seconds"] = round(time.perf_counter() - started, 6)
+            step = {"planner": planner, "ok": result.ok, "reason": result.reason, **found}
+            if result.ok:
+                assert result.path is not None
+                step["fine_check"] = verify_path(robot, collisions, task, result.path)
+                step["seconds"] = round(time.perf_counter() - started, 6)
+                steps.append(step)
+                return self._passed(candidate, robot, task, result, steps)
+            steps.append(step)
         label = "obstacles (TS-RRT)" if self.planner == "rrt" else "obstacles"
+        if len(steps) == 1:
+            reason = f"{label}: {steps[0]['reason']}"
+        else:
+            reason = f"{label}: " + "; ".join(f"{s['planner']}: {s['reason']}" for s in steps)
+        data = {**steps[-1], "planner": self.planner, "solved_by": None, "steps": steps}
+        data["order"] = list(self.order(task))
+        return Verdict(False, reason, candidate.but(data={self.name: data}))
+
+    def _passed(
+        self,
+        candidate: Candidate,
+        robot: Robot,
+        task: Task,
+        result: PlanResult,
+        steps: list[dict[str, Any]],
+    ) -> Verdict:
+        assert result.path is not None
+        found = {**steps[-1], "planner": self.planner, "solved_by": steps[-1]["planner"]}
+        found["steps"] = [{k: v for k, v in s.items() if k != "tree"} for s in steps]
+        found["order"] = list(self.order(task))
+        _, Q = result.path.sample(task.dt)
+        found.update(path_metrics(tcp_trace(robot, Q, task)))
+        found["waypoints"] = result.path.waypoints.tolist()
+        changes: dict[str, Any] = {"data": {self.name: found}}
+        if not self.baseline:
+            changes["path"] = result.path
+        return Verdict(True, "", candidate.but(**changes))
+
+    def _paper(
+        self,
+        planner: str,
+        candidate: Candidate,
+        robot: Robot,
+        collisions: CollisionModel,
+        task: Task,
+    ) -> tuple[PlanResult, dict[str, Any]]:
+        """The avoidance planner or TS-RRT from the pair of kept solutions (as the paper)."""
         ends = start_pair(candidate, robot, collisions, task)
         if isinstance(ends, str):
-            return Verdict(
-                False,
-                f"{label}: {ends}",
-                candidate.but(data={self.name: {"planner": self.planner}}),
-            )
+            return PlanResult(False, ends, None), {}
         q_start, q_goal, holds = ends
-        rng = seed_rng(task.seed, f"{candidate.name}:{self.planner}")
-        started = time.perf_counter()
-        result: PlanResult
-        if self.planner == "rrt":
+        rng = seed_rng(task.seed, f"{candidate.name}:{planner}")
+        if planner == "rrt":
             result = ts_rrt(robot, collisions, task, q_start, rng)
         else:
             result = plan_avoiding(
                 robot, collisions, task, q_start, q_goal, rng, direct_holds=holds
             )
-        seconds = time.perf_counter() - started
         T = task.T_world_base
         world = (result.points @ T[:3, :3].T + T[:3, 3]) if len(result.points) else result.points
-        found: dict[str, Any] = {
-            "planner": self.planner,
-            "seconds": round(seconds, 6),
-            "evaluations": result.evaluations,
-        }
-        if self.planner == "rrt":
+        found: dict[str, Any] = {"evaluations": result.evaluations}
+        if planner == "rrt":
             found["nodes"] = len(result.edges) + 1  # the tree (pruned branches left it)
+            if result.ok:
+                found["tree"] = {
+                    "points": world.tolist(),
+                    "edges": [list(e) for e in result.edges],
+                }
         else:
             found["intermediate_points"] = world.tolist()
+        return result, found
+
+    def _sampling(
+        self,
+        planner: str,
+        candidate: Candidate,
+        robot: Robot,
+        collisions: CollisionModel,
+        task: Task,
+        sets: list[ConfigurationSet],
+    ) -> tuple[PlanResult, dict[str, Any]]:
+        """An OMPL planner from the start set to the goal set (built once per composition)."""
+        checker = EdgeChecker(robot, collisions, task)
+        if not sets:
+            rng = seed_rng(task.seed, f"{candidate.name}:goal sets")
+            sets.append(configuration_set(checker, task, "start", candidate.q_start, rng))
+            sets.append(configuration_set(checker, task, "goal", candidate.q_goal, rng))
+        starts, goals = sets
+        found: dict[str, Any] = {
+            "starts": [starts.tried, len(starts.valid)],
+            "goals": [goals.tried, len(goals.valid)],
+        }
+        for s in (starts, goals):
+            if not s.valid:
+                found["evaluations"] = checker.evaluations
+                return PlanResult(
+                    False, f"every {s.label} configuration fails: {s.describe()}", None
+                ), found
+        plan = plan_between(
+            checker,
+            list(starts.valid),
+            list(goals.valid),
+            planner=planner,  # type: ignore[arg-type]
+            budget=task.planner.budget,
+            seed=_seed(task, candidate.name, planner),
+        )
+        found["evaluations"] = checker.evaluations
+        found["planner_states"] = plan.raw_states
+        result = plan.result
         if not result.ok:
-            return Verdict(
-                False, f"{label}: {result.reason}", candidate.but(data={self.name: found})
+            edges = ", ".join(f"{k} {n}" for k, n in checker.edge_failures.most_common(3))
+            reason = (
+                f"{LABELS[planner]} found no path within {task.planner.budget} evaluations "
+                f"from {len(starts.valid)} start to {len(goals.valid)} goal configurations "
+                f"({starts.describe()}; {goals.describe()}"
+                + (f"; rejected edges: {edges}" if edges else "")
+                + ")"
             )
-        assert result.path is not None
-        found["fine_check"] = verify_path(robot, collisions, task, result.path)
-        _, Q = result.path.sample(task.dt)
-        found.update(path_metrics(tcp_trace(robot, Q, task)))
-        found["waypoints"] = result.path.waypoints.tolist()
-        if self.planner == "rrt":
-            found["tree"] = {"points": world.tolist(), "edges": [list(e) for e in result.edges]}
-        changes: dict[str, Any] = {"data": {self.name: found}}
-        if not self.baseline:
-            changes["path"] = result.path
-        return Verdict(True, "", candidate.but(**changes))
+            result = PlanResult(False, reason, None, evaluations=result.evaluations)
+        return result, found

@@ -1,0 +1,134 @@
+"""Certified joint-space edges with a deterministic cost count, for the sampling planners.
+
+A state is valid when it is within the limits, collision-free (obstacles and self) and holds
+the payload (:func:`~synth.stages.static.holds_payload`). An edge between two valid states is
+the single cubic segment between them (a straight line in joint space), valid when certified
+as :func:`~synth.planner.segment_ok` certifies a segment: torques within the limits and no
+collision anywhere between its samples, not only at them. Edges are sampled with a step of at most
+:data:`EDGE_STEP` in every joint (the certificate bisects where the samples are not enough).
+
+Every configuration whose collision distances are computed counts as one *evaluation*; the
+planners' budgets are counted in evaluations, so that a verdict does not depend on how fast
+the machine is.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections import Counter
+
+import numpy as np
+
+from synth.collision import CollisionModel, Contact
+from synth.path import JointPath
+from synth.robot import Robot
+from synth.stages.path import check_path
+from synth.stages.static import holds_payload
+from synth.task import Task
+
+EDGE_STEP = 0.05
+"""Largest joint step between the samples of an edge's check [rad | m]."""
+SCREEN = 4
+"""The screen before an edge's certificate looks at every SCREEN-th sample."""
+
+
+def describe_state(robot: Robot, collisions: CollisionModel, task: Task, q: np.ndarray) -> str:
+    """Why q is not a valid state ('' when it is): its contact, or the payload it drops."""
+    if not robot.within_limits(q):
+        return "outside the joint limits"
+    contact: Contact | None = collisions.first_contact(q)
+    if contact is not None:
+        return contact.describe()
+    if not holds_payload(robot, task, q):
+        from synth.stages.static import describe_excess, holding_torques
+
+        return describe_excess(robot, holding_torques(robot, task, q), "").rstrip()
+    return ""
+
+
+class EdgeChecker:
+    """State and edge validity for one robot and task, with a cache and an evaluation count.
+
+    Attributes:
+        evaluations: Configurations whose collision distances were computed so far.
+        edge_failures: Why rejected edges failed, counted by the kind of failure.
+    """
+
+    def __init__(self, robot: Robot, collisions: CollisionModel, task: Task):
+        self.robot = robot
+        self.collisions = collisions
+        self.task = task
+        self.evaluations = 0
+        self.edge_failures: Counter[str] = Counter()
+        self._edges: dict[bytes, bool] = {}
+
+    def state_ok(self, q: np.ndarray) -> bool:
+        """Within limits, collision-free and holding the payload (one evaluation)."""
+        self.evaluations += 1
+        if not self.robot.within_limits(q):
+            return False
+        d_world, _, d_own, _ = self.collisions.clearances(q)
+        return bool(min(d_world, d_own) > 0.0) and holds_payload(self.robot, self.task, q)
+
+    def edge_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """The cubic segment from a to b certified (cached, in either direction).
+
+        The same test as :func:`~synth.planner.segment_ok` (certified free, then torques
+        certified), after a screen at every SCREEN-th sample that rejects most colliding
+        edges before the certificate's work."""
+        key = a.tobytes() + b.tobytes()
+        known = self._edges.get(key)
+        if known is None:
+            known = self._check(JointPath(np.array([a, b])))
+            self._edges[key] = self._edges[b.tobytes() + a.tobytes()] = known
+        return known
+
+    def _check(self, segment: JointPath) -> bool:
+        a, b = segment.waypoints
+        steps = max(2, math.ceil(float(np.max(np.abs(b - a), initial=0.0)) / EDGE_STEP))
+        coarse = np.linspace(0.0, 1.0, max(2, steps // SCREEN) + 1)[1:-1]
+        if len(coarse):
+            D, pairs = self.collisions.clearances_along(segment.at(coarse))
+            self.evaluations += len(coarse)
+            k, side = np.unravel_index(int(np.argmin(D)), D.shape)
+            if D[k, side] <= 0.0:
+                contact = self.collisions.contact(int(pairs[k, side]), float(D[k, side]))
+                self.edge_failures[failure_kind(contact.describe())] += 1
+                return False
+        check = self.collisions.check_path(segment, 1.0 / steps)
+        self.evaluations += check.samples
+        if not check.free:
+            assert check.contact is not None
+            self.edge_failures[failure_kind(check.contact.describe())] += 1
+            return False
+        ok, reason, _ = check_path(self.robot, self.task, segment, 1.0 / steps)
+        if not ok:
+            self.edge_failures[failure_kind(reason)] += 1
+        return ok
+
+
+def failure_kind(reason: str) -> str:
+    """A reason's kind, for counting: 'link 3 (L1) hits O2 (...)' -> 'link hits O2',
+    'self': 'link hits link'; torques -> 'overloaded'."""
+    for verb in (" hits ", " touches "):
+        if verb in reason:
+            body, other = reason.split(verb, 1)
+            name = re.sub(r" \d+$", "", body.split(" (")[0])
+            return f"{name} hits {re.sub(r' [0-9]+$', '', other.split(' (')[0])}"
+    return "overloaded" if ("needs" in reason or "certify" in reason) else reason.split(" at t")[0]
+
+
+def shortcut(path: list[np.ndarray], checker: EdgeChecker, budget: int) -> list[np.ndarray]:
+    """Greedy shortcutting: from each kept via point, jump to the farthest later one whose
+    edge is certified (within ``budget`` further evaluations; deterministic)."""
+    limit = checker.evaluations + budget
+    out = [path[0]]
+    i = 0
+    while i < len(path) - 1:
+        j = len(path) - 1
+        while j > i + 1 and (checker.evaluations >= limit or not checker.edge_ok(path[i], path[j])):
+            j -= 1
+        out.append(path[j])
+        i = j
+    return out

@@ -1,0 +1,197 @@
+"""Joint-space sampling planners from OMPL (RRTConnect, BIT*) between sets of configurations.
+
+The state space is the joint box of the robot; a state is valid when it is collision-free
+(obstacles and self) and holds the payload; a motion is valid when synth certifies the cubic
+segment between its two states (:class:`~synth.planning.edges.EdgeChecker`). The planner
+connects any of several start configurations to any of a goal set (a goal region that samples
+the set in turn); the path it returns is shortcut greedily, each new edge certified again,
+and then goes through the stage's fine re-check like every other path.
+
+**Determinism.** A verdict must not depend on the machine's speed or on which worker plans
+which composition. So (1) the budget is a number of evaluations (configurations whose
+collision distances were computed, counted by the edge checker) checked by a custom
+termination condition, never wall time; (2) OMPL's random generators are seeded per
+composition: ``ompl.util.RNG.setSeed`` reseeds the generator from which every OMPL generator
+created afterwards draws its seed, and it is called, with a seed drawn from the composition's
+own generator (:func:`synth.ik.seed_rng`), right before the planning problem is built; (3) the
+goal set is sampled in a fixed order and the shortcutting is deterministic.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any, Literal
+
+import numpy as np
+
+from synth.exceptions import MissingDependencyError
+from synth.path import JointPath
+from synth.planner import PlanResult
+from synth.planning.edges import EdgeChecker, shortcut
+
+OMPLPlanner = Literal["rrtconnect", "bitstar"]
+OMPL_PLANNERS: tuple[str, ...] = ("rrtconnect", "bitstar")
+LABELS = {"rrtconnect": "OMPL RRTConnect", "bitstar": "OMPL BIT*"}
+
+SHORTCUT_SHARE = 0.25
+"""Share of the budget (beyond it) that the shortcutting may spend."""
+
+
+def load_ompl() -> tuple[ModuleType, ModuleType, ModuleType]:
+    """OMPL's (base, geometric, util) modules, with its console output off.
+
+    Raises:
+        MissingDependencyError: ``import ompl`` fails.
+    """
+    try:
+        base = importlib.import_module("ompl.base")
+        geometric = importlib.import_module("ompl.geometric")
+        util = importlib.import_module("ompl.util")
+    except ImportError as e:
+        raise MissingDependencyError(
+            f"the obstacles stage's sampling planners need OMPL's Python bindings "
+            f"(import ompl failed: {e}); install them with: pip install 'ompl>=2.0'"
+        ) from None
+    util.setLogLevel(util.LOG_NONE)
+    return base, geometric, util
+
+
+@dataclass(frozen=True)
+class JointPlan:
+    """The outcome of one OMPL planner on one composition.
+
+    Attributes:
+        result: The plan (ok, reason, path, evaluations).
+        raw_states: Via points of the planner's own path before shortcutting.
+    """
+
+    result: PlanResult
+    raw_states: int
+
+
+def _values(state: Any, n: int) -> np.ndarray:
+    return np.array([state[i] for i in range(n)], dtype=float)
+
+
+def _set(state: Any, q: np.ndarray) -> Any:
+    for i, v in enumerate(q):
+        state[i] = float(v)
+    return state
+
+
+def plan_between(
+    checker: EdgeChecker,
+    starts: list[np.ndarray],
+    goals: list[np.ndarray],
+    *,
+    planner: OMPLPlanner,
+    budget: int,
+    seed: int,
+) -> JointPlan:
+    """A certified joint path from any of ``starts`` to any of ``goals`` (valid states).
+
+    Args:
+        checker: State and edge validity of the robot (its evaluation count is the budget's
+            measure).
+        starts: Start configurations (nq,), each valid.
+        goals: Goal configurations (nq,), each valid.
+        planner: ``rrtconnect`` or ``bitstar`` (stops at its first solution).
+        budget: Evaluations the planner may spend (the shortcutting may spend a further
+            SHORTCUT_SHARE of it).
+        seed: Seed of OMPL's generators for this problem (1 .. 2**31 - 1).
+    """
+    ob, og, ou = load_ompl()
+    robot = checker.robot
+    n = robot.nq
+    ou.RNG.setSeed(int(seed))
+    space = ob.RealVectorStateSpace(n)
+    bounds = ob.RealVectorBounds(n)
+    for i in range(n):
+        bounds.setLow(i, float(robot.lower[i]))
+        bounds.setHigh(i, float(robot.upper[i]))
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+    si = setup.getSpaceInformation()
+    setup.setStateValidityChecker(lambda s: checker.state_ok(_values(s, n)))
+
+    class Motions(ob.MotionValidator):  # type: ignore[name-defined]
+        def checkMotion(self, s1: Any, s2: Any) -> bool:
+            return checker.edge_ok(_values(s1, n), _values(s2, n))
+
+    class GoalSet(ob.GoalSampleableRegion):  # type: ignore[name-defined]
+        """The goal configurations, sampled in turn; satisfied on (numerically) one of them."""
+
+        def __init__(self, si: Any, configurations: np.ndarray):
+            super().__init__(si)
+            self.configurations = configurations
+            self.next = 0
+            self.setThreshold(1e-9)
+
+        def sampleGoal(self, state: Any) -> None:
+            _set(state, self.configurations[self.next % len(self.configurations)])
+            self.next += 1
+
+        def maxSampleCount(self) -> int:
+            return len(self.configurations)
+
+        def distanceGoal(self, state: Any) -> float:
+            q = _values(state, n)
+            return float(np.min(np.linalg.norm(self.configurations - q, axis=1)))
+
+    motions = Motions(si)
+    si.setMotionValidator(motions)
+    for q in starts:
+        setup.addStartState(_set(space.allocState(), q))
+    goal = GoalSet(si, np.array(goals))
+    setup.setGoal(goal)
+    chosen = og.RRTConnect(si) if planner == "rrtconnect" else og.BITstar(si)
+    setup.setPlanner(chosen)
+    setup.setup()
+    limit = checker.evaluations + budget
+    spent_before = checker.evaluations
+    done = ob.PlannerTerminationCondition(lambda: bool(checker.evaluations >= limit))
+    if planner == "bitstar":
+        done = ob.plannerOrTerminationCondition(
+            done, ob.exactSolnPlannerTerminationCondition(setup.getProblemDefinition())
+        )
+    solved = bool(setup.solve(done)) and bool(setup.haveExactSolutionPath())
+    states: list[np.ndarray] = []
+    if solved:
+        path = setup.getSolutionPath()
+        states = [_values(path.getState(i), n) for i in range(path.getStateCount())]
+    setup.clear()
+    del setup, si, motions, goal, chosen, done
+    if not solved:
+        return JointPlan(
+            PlanResult(
+                False,
+                f"no path within {budget} evaluations",
+                None,
+                evaluations=checker.evaluations - spent_before,
+            ),
+            0,
+        )
+    raw = len(states)
+    states = _certified(states, checker)
+    states = shortcut(states, checker, int(SHORTCUT_SHARE * budget))
+    return JointPlan(
+        PlanResult(
+            True, "", JointPath(np.array(states)), evaluations=checker.evaluations - spent_before
+        ),
+        raw,
+    )
+
+
+def _certified(states: list[np.ndarray], checker: EdgeChecker) -> list[np.ndarray]:
+    """The planner's path, each edge certified (they were when the planner added them: the
+    checks come from the cache); drops repeated states."""
+    out = [states[0]]
+    for q in states[1:]:
+        if np.array_equal(q, out[-1]):
+            continue
+        if not checker.edge_ok(out[-1], q):
+            raise AssertionError("an edge of the planner's path is not certified")
+        out.append(q)
+    return out

@@ -1,0 +1,147 @@
+"""The obstacles stage's planner cascade: OMPL after the paper's planner, start and goal sets."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from synth.composition import parse_composition
+from synth.exceptions import MissingDependencyError
+from synth.path import JointPath
+from synth.robot import Robot
+from synth.stages.base import Candidate, Context
+from synth.stages.obstacles import ObstaclesStage, collision_model, verify_path
+from synth.task import Sphere, Task, Waypoint
+from tests.utils import small_task
+
+NAME = "B-J1-L3-J1-L3-J1-L1-EE1"
+Q_START = np.array([-2.731, 2.105, -0.743, -1.096])
+Q_GOAL = np.array([3.104, 1.767, -0.091, -0.486])
+
+
+def _scene(library, obstacles, **planner) -> tuple[Robot, Task, Candidate]:
+    """The composition between two of its IK solutions (base frame = world frame)."""
+    composition = parse_composition(NAME, library)
+    robot = Robot.from_composition(composition)
+    task = small_task()
+    task = replace(
+        task,
+        start=Waypoint(tuple(robot.tcp_position(Q_START))),
+        goal=Waypoint(tuple(robot.tcp_position(Q_GOAL))),
+        obstacles=tuple(obstacles),
+        planner=replace(task.planner, **planner),
+    )
+    candidate = Candidate(composition, (Q_START,), (Q_GOAL,), JointPath.cubic(Q_START, Q_GOAL))
+    return robot, task, candidate
+
+
+def _post(robot: Robot) -> Sphere:
+    """A post on the second link's middle halfway along the cubic path."""
+    mid = JointPath.cubic(Q_START, Q_GOAL).at([0.5])[0]
+    return Sphere(tuple(robot.link_segments(mid)[1].mean(axis=0)), 0.05, "post")
+
+
+def _evaluate(task: Task, candidate: Candidate, planner: str = "cascade"):
+    return ObstaclesStage(planner).evaluate([candidate], task, Context())[0]  # type: ignore[arg-type]
+
+
+def _without_seconds(value):
+    if isinstance(value, dict):
+        return {k: _without_seconds(v) for k, v in value.items() if k != "seconds"}
+    if isinstance(value, list):
+        return [_without_seconds(v) for v in value]
+    return value
+
+
+def test_cascade_solves_a_link_collision_the_proposed_planner_rejects(library):
+    robot, _, _ = _scene(library, [])
+    robot, task, candidate = _scene(library, [_post(robot)])
+    proposed = _evaluate(task, candidate, "proposed")
+    assert not proposed.passed and "only end-effector collisions" in proposed.reason
+    assert "link 2" in proposed.reason
+    verdict = _evaluate(task, candidate)
+    assert verdict.passed, verdict.reason
+    found = verdict.candidate.data["obstacles"]
+    assert found["solved_by"] == "rrtconnect"
+    assert [s["planner"] for s in found["steps"]] == ["proposed", "rrtconnect"]
+    assert not found["steps"][0]["ok"] and found["steps"][1]["ok"]
+    path = verdict.candidate.path
+    assert not np.array_equal(path.waypoints, [Q_START, Q_GOAL])  # not the blocked cubic
+    for q, p in ((path.waypoints[0], task.start), (path.waypoints[-1], task.goal)):
+        assert np.linalg.norm(robot.tcp_position(q) - np.array(p.position)) <= 1e-4
+    collisions = collision_model(robot, task)
+    assert not collisions.check_path(JointPath.cubic(Q_START, Q_GOAL), task.dt).free
+    # certified: the fine re-check (raises on a violation) and the model at 50x the samples
+    assert verify_path(robot, collisions, task, path)["min_clearance"] > 0
+    _, Q = path.sample(task.dt / 50)
+    assert collisions.closest_along(Q).min() > 0
+
+
+def test_goal_set_replaces_kept_solutions_that_all_collide(library):
+    robot, _, _ = _scene(library, [])
+    link = robot.link_segments(Q_GOAL)[2].mean(axis=0)  # the kept goal solution's last link
+    robot, task, candidate = _scene(library, [Sphere(tuple(link), 0.05, "block")])
+    collisions = collision_model(robot, task)
+    assert collisions.first_contact(Q_GOAL) is not None  # the only kept goal solution collides
+    verdict = _evaluate(task, candidate)
+    assert verdict.passed, verdict.reason
+    found = verdict.candidate.data["obstacles"]
+    assert "every goal configuration collides" in found["steps"][0]["reason"]
+    tried, valid = found["goals"]
+    assert tried == 1 + task.planner.goal_samples and 0 < valid < tried
+    end = verdict.candidate.path.waypoints[-1]
+    assert np.max(np.abs(end - Q_GOAL)) > 1e-3 and collisions.first_contact(end) is None
+    goal = np.array(task.goal.position)
+    assert np.linalg.norm(robot.tcp_position(end) - goal) <= 1e-4
+
+
+def test_a_walled_in_goal_is_rejected_with_the_tried_sets(library):
+    robot, _, _ = _scene(library, [])
+    goal = robot.tcp_position(Q_GOAL)
+    gap = 0.12  # the end effector fits between the walls, its link does not pass them
+    walls = [
+        Sphere(tuple(goal + (0.2 + gap) * d), 0.2, f"wall{i}")
+        for i, d in enumerate(np.vstack([np.eye(3), -np.eye(3)]))
+    ]
+    robot, task, candidate = _scene(library, walls)
+    verdict = _evaluate(task, candidate)
+    assert not verdict.passed
+    assert verdict.reason.startswith("obstacles: proposed: ")
+    assert f"of {1 + task.planner.goal_samples} goal configurations valid" in verdict.reason
+    assert "(1 kept, " in verdict.reason and "hits wall" in verdict.reason
+
+
+def test_a_spent_budget_names_the_sets(library):
+    robot, _, _ = _scene(library, [])
+    robot, task, candidate = _scene(library, [_post(robot)], budget=5, cascade=("rrtconnect",))
+    verdict = _evaluate(task, candidate)
+    assert not verdict.passed
+    assert "OMPL RRTConnect found no path within 5 evaluations" in verdict.reason
+    assert "start configurations valid (1 kept, " in verdict.reason
+    assert "goal configurations valid (1 kept, " in verdict.reason
+
+
+def test_cascade_is_deterministic(library):
+    robot, _, _ = _scene(library, [])
+    robot, task, candidate = _scene(library, [_post(robot)], cascade=("rrtconnect",))
+    a, b = _evaluate(task, candidate), _evaluate(task, candidate)
+    assert a.passed and b.passed
+    assert _without_seconds(a.candidate.data) == _without_seconds(b.candidate.data)
+    other = replace(task, seed=task.seed + 1)
+    c = _evaluate(other, candidate)
+    assert c.candidate.path.waypoints.tolist() != a.candidate.path.waypoints.tolist()
+
+
+def test_missing_ompl_is_one_line_naming_what_to_install(library, monkeypatch):
+    robot, _, _ = _scene(library, [])
+    _, task, candidate = _scene(library, [_post(robot)])
+    for name in ("ompl", "ompl.base", "ompl.geometric", "ompl.util"):
+        monkeypatch.setitem(sys.modules, name, None)
+    with pytest.raises(MissingDependencyError) as error:
+        _evaluate(task, candidate)
+    message = str(error.value)
+    assert "\n" not in message and "pip install 'ompl>=2.0'" in message
+    assert _evaluate(task, candidate, "proposed").passed is False  # no OMPL needed
