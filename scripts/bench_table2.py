@@ -2,8 +2,10 @@
 
 Runs the built-in task over every composition with all cores, then again in one process
 (the parallel speed-up), and prints the Table II analogue beside the paper's times
-(MATLAB, i7-4712 2.3 GHz), compositions per second per stage, the core count, and the
-proposed planner against TS-RRT on the same compositions in the same run.
+(MATLAB, i7-4712 2.3 GHz), compositions per second per stage, the core count, the
+obstacles stage's cascade (its wall time, each planner's seconds summed over compositions,
+and the seconds spent on compositions no planner solves), and the proposed planner against
+TS-RRT on the same compositions in the same run.
 """
 
 from __future__ import annotations
@@ -15,7 +17,13 @@ from dataclasses import replace
 
 from synth.executor import default_workers
 from synth.library import load_library
-from synth.report import PAPER_TABLE_II, planner_comparison, table_ii
+from synth.report import (
+    PAPER_TABLE_II,
+    planner_comparison,
+    planner_table,
+    planner_tally,
+    table_ii,
+)
 from synth.synthesis import SynthesisResult, synthesize
 from synth.task import Task
 
@@ -34,7 +42,7 @@ def main() -> None:
     parser.add_argument(
         "--serial", action="store_true", help="also run up to the obstacle-free path in one process"
     )
-    parser.add_argument("--planner", default="both", choices=["proposed", "rrt", "both"])
+    parser.add_argument("--planner", default="both", choices=["proposed", "rrt", "cascade", "both"])
     args = parser.parse_args()
     task = Task.default()
     task = replace(task, planner=replace(task.planner, method=args.planner))
@@ -44,9 +52,13 @@ def main() -> None:
     started = time.perf_counter()
     result = synthesize(task, library, workers=workers)
     wall = time.perf_counter() - started
-    print(table_ii(result.stages, result.total, paper=True))
+    tally = planner_tally(result.records.values())
+    print(table_ii(result.stages, result.total, paper=True, planners=tally))
     print()
     print(rates(result))
+    if tally:
+        print()
+        print(planner_table(tally))
     comparison = planner_comparison(result)
     if comparison:
         print()
@@ -61,9 +73,19 @@ def main() -> None:
             f"{809 / funnel:.0f}x)"
         )
     if "obstacles" in paths:
+        what = "cascade" if tally else "proposed planner"
         print(
-            f"obstacle stage, proposed planner: {paths['obstacles'].stage_seconds:.2f} s "
-            f"(the paper: {983 - 809} s)"
+            f"obstacle stage, {what}: {paths['obstacles'].stage_seconds:.2f} s wall "
+            f"(the paper's proposed planner: {983 - 809} s); the run to its end: "
+            f"{paths['obstacles'].seconds:.2f} s wall"
+        )
+    if tally:
+        unsolved = sum(t["unsolved_seconds"] for t in tally["planners"].values())
+        spent = sum(t["seconds"] for t in tally["planners"].values())
+        print(
+            f"cascade: {spent:.2f} s in the planners (summed over compositions and workers), "
+            f"{unsolved:.2f} s of it on the {paths['obstacles'].entered - tally['cascade']} "
+            "compositions no planner solves"
         )
     if "obstacles:rrt" in paths:
         rrt = paths["obstacles:rrt"].stage_seconds

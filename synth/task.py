@@ -65,8 +65,8 @@ class PlannerSettings:
             ``rrtconnect`` and ``bitstar`` in joint space; a composition passes when one solves it.
         budget: Evaluations (configurations whose collision distances are computed) each OMPL
             planner may spend on one composition; a deterministic measure of work.
-        goal_samples: IK solutions sampled per target, beside the kept ones, for the start and
-            goal sets of the OMPL planners.
+        goal_samples: Valid configurations wanted per target in the OMPL planners' start and
+            goal sets, searched from the kept IK solutions (also the search's random seeds).
         extension: Margin by which an obstacle is extended to place intermediate points [m].
         max_intermediate: Most intermediate points the avoidance planner may insert.
         rrt_step: TS-RRT step in task space [m].

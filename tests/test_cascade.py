@@ -91,7 +91,7 @@ def test_goal_set_replaces_kept_solutions_that_all_collide(library):
     found = verdict.candidate.data["obstacles"]
     assert "every goal configuration collides" in found["steps"][0]["reason"]
     tried, valid = found["goals"]
-    assert tried == 1 + task.planner.goal_samples and 0 < valid < tried
+    assert 0 < valid < tried
     end = verdict.candidate.path.waypoints[-1]
     assert np.max(np.abs(end - Q_GOAL)) > 1e-3 and collisions.first_contact(end) is None
     goal = np.array(task.goal.position)
@@ -110,8 +110,9 @@ def test_a_walled_in_goal_is_rejected_with_the_tried_sets(library):
     verdict = _evaluate(task, candidate)
     assert not verdict.passed
     assert verdict.reason.startswith("obstacles: proposed: ")
-    assert f"of {1 + task.planner.goal_samples} goal configurations valid" in verdict.reason
-    assert "(1 kept, " in verdict.reason and "hits wall" in verdict.reason
+    assert "every goal configuration fails: 0 of " in verdict.reason
+    assert "goal configurations valid (from 1 kept solutions" in verdict.reason
+    assert "hits wall" in verdict.reason
 
 
 def test_a_spent_budget_names_the_sets(library):
@@ -120,8 +121,8 @@ def test_a_spent_budget_names_the_sets(library):
     verdict = _evaluate(task, candidate)
     assert not verdict.passed
     assert "OMPL RRTConnect found no path within 5 evaluations" in verdict.reason
-    assert "start configurations valid (1 kept, " in verdict.reason
-    assert "goal configurations valid (1 kept, " in verdict.reason
+    assert "start configurations valid (from 1 kept solutions" in verdict.reason
+    assert "goal configurations valid (from 1 kept solutions" in verdict.reason
 
 
 def test_cascade_is_deterministic(library):

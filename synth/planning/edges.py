@@ -75,8 +75,8 @@ class EdgeChecker:
         """The cubic segment from a to b certified (cached, in either direction).
 
         The same test as :func:`~synth.planner.segment_ok` (certified free, then torques
-        certified), after a screen at every SCREEN-th sample that rejects most colliding
-        edges before the certificate's work."""
+        certified), after a screen at every SCREEN-th sample, in order, that stops at the
+        first contact: it rejects most colliding edges before the certificate's work."""
         key = a.tobytes() + b.tobytes()
         known = self._edges.get(key)
         if known is None:
@@ -87,13 +87,12 @@ class EdgeChecker:
     def _check(self, segment: JointPath) -> bool:
         a, b = segment.waypoints
         steps = max(2, math.ceil(float(np.max(np.abs(b - a), initial=0.0)) / EDGE_STEP))
-        coarse = np.linspace(0.0, 1.0, max(2, steps // SCREEN) + 1)[1:-1]
-        if len(coarse):
-            D, pairs = self.collisions.clearances_along(segment.at(coarse))
-            self.evaluations += len(coarse)
-            k, side = np.unravel_index(int(np.argmin(D)), D.shape)
-            if D[k, side] <= 0.0:
-                contact = self.collisions.contact(int(pairs[k, side]), float(D[k, side]))
+        for q in segment.at(np.linspace(0.0, 1.0, max(2, steps // SCREEN) + 1)[1:-1]):
+            self.evaluations += 1
+            d_world, i_world, d_own, i_own = self.collisions.clearances(q)
+            if min(d_world, d_own) <= 0.0:
+                pair, d = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
+                contact = self.collisions.contact(pair, d)
                 self.edge_failures[failure_kind(contact.describe())] += 1
                 return False
         check = self.collisions.check_path(segment, 1.0 / steps)

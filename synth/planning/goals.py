@@ -3,9 +3,10 @@
 The kinematics stage keeps a few IK solutions per target (8 by default) and the static stage
 keeps those that hold the payload; at an obstacle they may all collide, or be cut off from each
 other by a joint limit, while other solutions of the same target are free. So each target's
-set is the kept solutions plus ``goal_samples`` further ones, and only the valid ones (within
-limits, collision-free, holding the payload) are given to the planner. The set remembers how
-many configurations were tried and why the others failed, for the composition's reason.
+set is searched further, from the kept solutions, until ``goal_samples`` valid ones (within
+limits, collision-free, holding the payload) are found, and only those go to the planner.
+The set remembers how many configurations were tried and why the others failed, for the
+composition's reason.
 """
 
 from __future__ import annotations
@@ -16,10 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.collision import CollisionModel
-from synth.ik import IKSettings, Target, distinct, draw_seeds, solve
 from synth.planning.edges import EdgeChecker, describe_state, failure_kind
-from synth.robot import Robot
+from synth.solutions import search_solutions
 from synth.task import Task
 
 
@@ -30,8 +29,8 @@ class ConfigurationSet:
     Attributes:
         label: ``start`` or ``goal``.
         valid: Valid configurations (nq,), the kept ones first.
-        tried: Distinct IK solutions looked at (kept + sampled).
-        kept: How many of them came from the earlier stages.
+        tried: Distinct verified IK solutions looked at (the kept ones among them).
+        kept: How many solutions the earlier stages kept (the search starts from them).
         failures: Why the invalid ones fail, counted by kind (e.g. 'link hits O2').
         example: One invalid configuration's reason, with numbers.
     """
@@ -47,27 +46,12 @@ class ConfigurationSet:
         """E.g. '3 of 40 goal configurations valid (8 kept, 32 sampled; 37 collide: ...)'."""
         text = (
             f"{len(self.valid)} of {self.tried} {self.label} configurations valid "
-            f"({self.kept} kept, {self.tried - self.kept} sampled"
+            f"(from {self.kept} kept solutions and a search of the solution set"
         )
         if self.failures:
             kinds = ", ".join(f"{k} {n}" for k, n in sorted(self.failures.items()))
             text += f"; invalid: {kinds}; e.g. {self.example}"
         return text + ")"
-
-
-def sample_more(
-    robot: Robot,
-    target: Target,
-    settings: IKSettings,
-    rng: np.random.Generator,
-    count: int,
-    *,
-    starts: Sequence[np.ndarray] = (),
-) -> list[np.ndarray]:
-    """Up to ``count`` further distinct IK solutions of one target, from random seeds."""
-    seeds = draw_seeds(robot.lower, robot.upper, 2 * count + 1, rng)[1:]
-    found = solve(robot, target, settings, seeds=seeds, max_solutions=count + len(starts))
-    return [q for q in found if distinct(list(starts), q)][:count]
 
 
 def configuration_set(
@@ -77,39 +61,31 @@ def configuration_set(
     kept: Sequence[np.ndarray],
     rng: np.random.Generator,
 ) -> ConfigurationSet:
-    """The valid configurations at the task's start or goal (see the module docstring)."""
-    robot, collisions = checker.robot, checker.collisions
+    """The valid configurations at the task's start or goal: a search of the target's solution
+    set (:func:`synth.solutions.search_solutions`, from the kept solutions, random seeds and
+    null-space walks) until ``goal_samples`` valid ones are found or its rounds end."""
     waypoint = task.start if label == "start" else task.goal
-    extra = sample_more(
-        robot,
+    found = search_solutions(
+        checker.robot,
         task.target(waypoint),
         task.ik_settings(waypoint),
         rng,
-        task.planner.goal_samples,
+        max(1, task.planner.goal_samples),
         starts=kept,
+        accept=checker.state_ok,
+        seeds=task.planner.goal_samples,
     )
-    return classify(checker, collisions, task, label, list(kept), extra)
-
-
-def classify(
-    checker: EdgeChecker,
-    collisions: CollisionModel,
-    task: Task,
-    label: str,
-    kept: list[np.ndarray],
-    extra: list[np.ndarray],
-) -> ConfigurationSet:
-    """Split kept + extra configurations into valid ones and counted failures."""
-    valid: list[np.ndarray] = []
     failures: Counter[str] = Counter()
     example = ""
-    for q in kept + extra:
-        if checker.state_ok(q):
-            valid.append(q)
-            continue
-        why = describe_state(checker.robot, collisions, task, q)
+    for q in found.rejected:
+        why = describe_state(checker.robot, checker.collisions, task, q)
         failures[failure_kind(why)] += 1
         example = example or why
     return ConfigurationSet(
-        label, tuple(valid), len(kept) + len(extra), len(kept), dict(failures), example
+        label,
+        found.accepted,
+        len(found.accepted) + len(found.rejected),
+        len(kept),
+        dict(failures),
+        example,
     )

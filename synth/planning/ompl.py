@@ -65,10 +65,13 @@ class JointPlan:
     Attributes:
         result: The plan (ok, reason, path, evaluations).
         raw_states: Via points of the planner's own path before shortcutting.
+        planning: Evaluations the planner spent before it stopped (the shortcutting not
+            counted): with a budget b >= planning the outcome is the same.
     """
 
     result: PlanResult
     raw_states: int
+    planning: int
 
 
 def _values(state: Any, n: int) -> np.ndarray:
@@ -157,6 +160,7 @@ def plan_between(
             done, ob.exactSolnPlannerTerminationCondition(setup.getProblemDefinition())
         )
     solved = bool(setup.solve(done)) and bool(setup.haveExactSolutionPath())
+    planning = checker.evaluations - spent_before
     states: list[np.ndarray] = []
     if solved:
         path = setup.getSolutionPath()
@@ -172,6 +176,7 @@ def plan_between(
                 evaluations=checker.evaluations - spent_before,
             ),
             0,
+            planning,
         )
     raw = len(states)
     states = _certified(states, checker)
@@ -181,6 +186,7 @@ def plan_between(
             True, "", JointPath(np.array(states)), evaluations=checker.evaluations - spent_before
         ),
         raw,
+        planning,
     )
 
 
