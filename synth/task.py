@@ -78,7 +78,7 @@ class PlannerSettings:
 
     method: Planner = "both"
     cascade: tuple[str, ...] = ("proposed", "rrtconnect")
-    budget: int = 20000
+    budget: int = 10000
     goal_samples: int = 32
     extension: float = 0.15
     max_intermediate: int = 6

@@ -14,6 +14,8 @@ from synth.path import JointPath
 from synth.robot import Robot
 from synth.stages.base import Candidate, Context
 from synth.stages.obstacles import ObstaclesStage, collision_model, verify_path
+from synth.stages.path import PathStage, check_path
+from synth.stages.static import holds_payload
 from synth.task import Sphere, Task, Waypoint
 from tests.utils import small_task
 
@@ -146,3 +148,33 @@ def test_missing_ompl_is_one_line_naming_what_to_install(library, monkeypatch):
     message = str(error.value)
     assert "\n" not in message and "pip install 'ompl>=2.0'" in message
     assert _evaluate(task, candidate, "proposed").passed is False  # no OMPL needed
+
+
+def test_path_stage_searches_more_solutions_when_every_kept_pair_fails(library):
+    """A force along y that both kept solutions hold but the cubic between them does not (its
+    peak load is 3.3 times its ends'): the stage finds other start and goal solutions."""
+    robot, task, candidate = _scene(library, [])
+    task = replace(task, force=(0.0, 64.0, 0.0))
+    kept = check_path(robot, task, JointPath.cubic(Q_START, Q_GOAL), task.dt)
+    assert not kept[0] and "needs" in kept[1]
+    assert holds_payload(robot, task, Q_START) and holds_payload(robot, task, Q_GOAL)
+    verdict = PathStage().evaluate([candidate], task, Context())[0]
+    assert verdict.passed, verdict.reason
+    found = verdict.candidate
+    assert len(found.q_start) > 1 and len(found.q_goal) > 1
+    assert found.data["path_searched"] == [len(found.q_start) - 1, len(found.q_goal) - 1]
+    for q, p in ((found.path.waypoints[0], task.start), (found.path.waypoints[-1], task.goal)):
+        assert np.linalg.norm(robot.tcp_position(q) - np.array(p.position)) <= 1e-4
+        assert holds_payload(robot, task, q)
+    assert check_path(robot, task, found.path, task.dt / 10)[0]
+
+
+def test_bitstar_can_follow_in_the_cascade(library):
+    robot, _, _ = _scene(library, [])
+    robot, task, candidate = _scene(library, [_post(robot)], cascade=("proposed", "bitstar"))
+    verdict = _evaluate(task, candidate)
+    assert verdict.passed, verdict.reason
+    found = verdict.candidate.data["obstacles"]
+    assert found["solved_by"] == "bitstar" and found["order"] == ["proposed", "bitstar"]
+    collisions = collision_model(robot, task)
+    assert verify_path(robot, collisions, task, verdict.candidate.path)["min_clearance"] > 0

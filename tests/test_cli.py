@@ -130,7 +130,11 @@ def test_run_end_to_end_on_a_small_library(tmp_path):
     )
     assert result.exit_code == 0, result.output
     assert "generation: length" in result.output and "with obstacles: TS-RRT" in result.output
+    assert "with obstacles: cascade (proposed planner, OMPL RRTConnect)" in result.output
+    assert "with obstacles: solved by any" in result.output
+    assert "obstacles stage planner" in result.output  # the per-planner table
     summary = read_summary(out)
+    assert summary["planners"]["order"] == ["proposed", "rrtconnect"]
     assert summary["library"]["name"] == "lib"
     assert f"{len(summary['survivors'])} survivor(s)" in result.output
     assert summary["survivors"], "the small task should leave survivors"
@@ -138,6 +142,7 @@ def test_run_end_to_end_on_a_small_library(tmp_path):
 
     explained = _run("explain", str(out), name)
     assert explained.exit_code == 0 and "passed every stage" in explained.output
+    assert "obstacles: cascade of " in explained.output and "1. proposed (" in explained.output
     rejected = next(iter(summary["stages"]))  # reach rejects a few
     assert rejected["name"] == "reach"
     short = _run("explain", str(out), "B-J1-L1-EE1")
