@@ -4,7 +4,7 @@ The fingerprint is a text file, one line per composition: index, name, the stage
 decided it and whether it passed. It is how a change that moves a verdict on the paper's task
 says which compositions moved and why::
 
-    python scripts/verdicts.py results/ --write docs/paper_verdicts.tsv
+    python scripts/verdicts.py results/ --write docs/paper_verdicts.tsv --note "planner: both"
     python scripts/verdicts.py results/ --compare docs/paper_verdicts.tsv
 """
 
@@ -40,8 +40,9 @@ def read_fingerprint(path: Path) -> dict[int, Verdict]:
     return out
 
 
-def write_fingerprint(verdicts: dict[int, Verdict], path: Path) -> None:
-    lines = ["# index\tname\tstage\tpassed"]
+def write_fingerprint(verdicts: dict[int, Verdict], path: Path, note: str = "") -> None:
+    lines = [f"# {note}"] if note else []
+    lines += ["# index\tname\tstage\tpassed"]
     lines += [f"{k}\t{n}\t{s}\t{int(p)}" for k, (n, s, p) in sorted(verdicts.items())]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
@@ -66,10 +67,11 @@ def main() -> None:
     group = parser.add_mutually_exclusive_group(required=True)
     group.add_argument("--write", type=Path, help="write the fingerprint here")
     group.add_argument("--compare", type=Path, help="compare with this fingerprint")
+    parser.add_argument("--note", default="", help="a header comment (e.g. the planner setting)")
     args = parser.parse_args()
     verdicts = read_store(args.results)
     if args.write:
-        write_fingerprint(verdicts, args.write)
+        write_fingerprint(verdicts, args.write, args.note)
         print(f"wrote {len(verdicts)} verdicts to {args.write}")
         return
     old = read_fingerprint(args.compare)

@@ -7,6 +7,7 @@ from synth.composition import Composition, Enumeration, count_compositions, pars
 from synth.exceptions import (
     CompositionError,
     LibraryError,
+    MissingDependencyError,
     MissingExtraError,
     ModelError,
     ModuleError,
@@ -35,6 +36,7 @@ __all__ = [
     "JointPath",
     "JointSpec",
     "LibraryError",
+    "MissingDependencyError",
     "MissingExtraError",
     "ModelError",
     "ModuleError",

@@ -35,6 +35,7 @@ max = 4
 method = "both"
 rrt_max_nodes = 150
 rrt_max_samples = 600
+budget = 2000
 """
 
 
