@@ -16,10 +16,13 @@ Each stage ends at a barrier, so its wall time is measured on its own (the paper
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import multiprocessing
 import multiprocessing.connection
 import os
 import signal
+import threading
+import time
 import traceback
 from abc import ABC, abstractmethod
 from collections import deque
@@ -37,6 +40,7 @@ from synth.stages.base import Candidate, Context, Stage, Verdict
 from synth.task import Task
 
 BLOCK_SIZE = 1024
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 @dataclass(frozen=True)
@@ -224,14 +228,39 @@ class InProcessExecutor(Executor):
             yield 0, self.worker.handle(unit)
 
 
+def die_with_parent(parent: int) -> None:
+    """Have the kernel kill this process when its parent dies (Linux ``PR_SET_PDEATHSIG``).
+
+    Without it, a worker whose parent is killed (SIGKILL) keeps running: the workers were
+    forked from the same parent and hold each other's pipe ends, so none sees end-of-file.
+    Elsewhere a watchdog thread polls the parent's pid instead.
+    """
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), "prctl")
+    except (OSError, AttributeError):
+        threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(0.5)
+    os._exit(1)
+
+
 def _worker_main(
     connection: multiprocessing.connection.Connection,
+    parent: int,
     task: Task,
     library: ModuleLibrary,
     stages: Sequence[Stage],
     block_size: int,
 ) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    die_with_parent(parent)
     worker = Worker(task, library, stages, block_size)
     try:
         while True:
@@ -266,7 +295,9 @@ class ProcessExecutor(Executor):
         for _ in range(workers):
             parent, child = context.Pipe()
             process = context.Process(
-                target=_worker_main, daemon=True, args=(child, task, library, stages, block_size)
+                target=_worker_main,
+                daemon=True,
+                args=(child, os.getpid(), task, library, stages, block_size),
             )
             process.start()
             child.close()

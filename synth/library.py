@@ -9,6 +9,7 @@ from types import MappingProxyType
 
 from synth.exceptions import LibraryError
 from synth.module import KINDS, Kind, ModuleSpec, parse_module, sort_modules
+from synth.urdf_rules import MAX_MODULE_FILES
 
 DEFAULT_LIBRARY = "paper"
 """The shipped library: the seed paper's Table I modules."""
@@ -68,9 +69,7 @@ class ModuleLibrary:
             raise LibraryError(
                 f"{folder}: not a folder; --library takes a folder of module files (*.xml)"
             )
-        files = sorted(folder.glob("*.xml"))
-        if not files:
-            raise LibraryError(f"{folder}: holds no module files (*.xml)")
+        files = module_files(folder)
         modules: dict[str, ModuleSpec] = {}
         for file in files:
             spec = parse_module(file)
@@ -118,6 +117,32 @@ class ModuleLibrary:
     @property
     def end_effectors(self) -> tuple[ModuleSpec, ...]:
         return self.of_kind("end_effector")
+
+
+def module_files(folder: Path) -> list[Path]:
+    """The module files of a folder: ``*.xml``, not hidden, in name order.
+
+    Hidden files (``.J9.xml``, editor backups) are skipped; a file ending in ``.XML`` or
+    another case is refused rather than silently skipped.
+
+    Raises:
+        LibraryError: A wrongly cased suffix, too many files, or none.
+    """
+    files = []
+    for entry in sorted(folder.iterdir()):
+        name = entry.name
+        if name.startswith(".") or not name.lower().endswith(".xml"):
+            continue
+        if not name.endswith(".xml"):
+            raise LibraryError(
+                f"{entry}: module files end in '.xml' (lower case); rename it or move it away"
+            )
+        files.append(entry)
+        if len(files) > MAX_MODULE_FILES:
+            raise LibraryError(f"{folder}: more than {MAX_MODULE_FILES} module files")
+    if not files:
+        raise LibraryError(f"{folder}: holds no module files (*.xml)")
+    return files
 
 
 def load_library(path: Path | str | None = None) -> ModuleLibrary:

@@ -26,7 +26,9 @@ from typing import Literal, cast, get_args
 import numpy as np
 from lxml import etree
 
+from synth import urdf_rules as rules
 from synth.exceptions import ModuleError
+from synth.files import MAX_MODULE_BYTES, read_bytes
 from synth.transforms import axis_transform, transform
 
 Kind = Literal["base", "joint", "link", "end_effector"]
@@ -41,6 +43,7 @@ _DOF: dict[str, tuple[int, ...]] = {
     "end_effector": (0, 1),
 }
 _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+_LOCAL = re.compile(r"[A-Za-z0-9_]+\Z")
 _PLACEHOLDER = re.compile(r"\$\{([^}]*)\}")
 Vec3 = tuple[float, float, float]
 
@@ -194,21 +197,48 @@ class _Reader:
         text = element.get(name, default)
         if text is None:
             raise self.fail(f"missing attribute '{name}'", element, where)
-        parts = text.split()
+        parts = rules.split_vector(text) if count > 1 else [text]
         if len(parts) != count:
-            raise self.fail(f"'{name}' must hold {count} number(s), got {text!r}", element, where)
+            raise self.fail(
+                f"'{name}' must hold {count} number(s), got {text!r:.60}", element, where
+            )
+        bound = rules.NUMBER_BOUNDS.get((str(element.tag), name))
         values = []
         for part in parts:
-            try:
-                value = float(part)
-            except ValueError:
+            value = rules.parse_number(part)
+            if value is None and part.strip().lower().lstrip("+-") in ("nan", "inf", "infinity"):
+                value = math.inf
+            if value is None:
                 raise self.fail(
-                    f"'{name}' must be a number, got {part!r}", element, where
-                ) from None
+                    f"'{name}' must be an ASCII decimal number"
+                    f"{' without spaces' if count == 1 else ''} (URDF), got {part!r:.40}",
+                    element,
+                    where,
+                )
             if not math.isfinite(value):
-                raise self.fail(f"'{name}' must be a finite number, got {part!r}", element, where)
+                raise self.fail(
+                    f"'{name}' must be a finite number, got {part!r:.40}", element, where
+                )
             values.append(value)
+        if bound is not None and count > 1:
+            self.bounded(element, name, values, bound, where)
         return tuple(values)
+
+    def bounded(
+        self,
+        element: etree._Element,
+        name: str,
+        values: Iterable[float],
+        bound: tuple[float, float],
+        where: str,
+    ) -> None:
+        for value in values:
+            if not bound[0] <= value <= bound[1]:
+                raise self.fail(
+                    f"'{name}' must be in [{bound[0]:g}, {bound[1]:g}], got {value:g}",
+                    element,
+                    where,
+                )
 
     def number(
         self,
@@ -224,6 +254,9 @@ class _Reader:
             raise self.fail(f"'{name}' must be > 0, got {value:g}", element, where)
         if minimum is not None and value < minimum:
             raise self.fail(f"'{name}' must be >= {minimum:g}, got {value:g}", element, where)
+        bound = rules.NUMBER_BOUNDS.get((str(element.tag), name))
+        if bound is not None:
+            self.bounded(element, name, (value,), bound, where)
         return value
 
     def origin_values(self, parent: etree._Element, where: str) -> tuple[Vec3, Vec3]:
@@ -255,7 +288,14 @@ def _local(reader: _Reader, element: etree._Element, what: str) -> str:
             f"the prefix to keep names unique), got {name!r}",
             element,
         )
-    return name[len(PREFIX) :]
+    local = name[len(PREFIX) :]
+    if not _LOCAL.match(local) or len(local) > rules.MAX_ELEMENT_NAME:
+        raise reader.fail(
+            f"'{what}' after '{PREFIX}' must be letters, digits or '_', at most "
+            f"{rules.MAX_ELEMENT_NAME} characters, got {local!r:.60}",
+            element,
+        )
+    return local
 
 
 def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpec:
@@ -271,19 +311,11 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
     path = Path(path)
     reader = _Reader(path)
     if text is None:
-        try:
-            text = path.read_bytes()
-        except OSError as e:
-            raise ModuleError(path, f"cannot read the file: {e.strerror}") from e
+        text = read_bytes(
+            path, MAX_MODULE_BYTES, lambda problem: ModuleError(path, f"the module file {problem}")
+        )
     data = text.encode() if isinstance(text, str) else text
-    parser = etree.XMLParser(
-        resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False
-    )
-    try:
-        root = etree.fromstring(data, parser)
-    except etree.XMLSyntaxError as e:
-        raise ModuleError(path, f"malformed XML: {e.msg}", line=e.lineno) from e
-
+    root = _parse_xml(path, data)
     if root.tag != "module":
         raise reader.fail(f"the root element must be <module>, got <{root.tag}>", root)
     for match in _PLACEHOLDER.finditer(etree.tostring(root, encoding="unicode")):
@@ -291,11 +323,13 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
             raise reader.fail(
                 f"unknown placeholder {match.group(0)!r}; the only one is '{PREFIX}'", root
             )
+    _check_vocabulary(reader, root)
     name = reader.attr(root, "name")
-    if not _NAME.match(name):
+    if not _NAME.match(name) or len(name) > rules.MAX_MODULE_NAME:
         raise reader.fail(
-            f"module name {name!r} must be a letter followed by letters, digits "
-            "or '_' ('-' separates the modules of a composition)",
+            f"module name {name!r:.40} must be a letter followed by letters, digits "
+            f"or '_' ('-' separates the modules of a composition), at most "
+            f"{rules.MAX_MODULE_NAME} characters",
             root,
         )
     kind = reader.attr(root, "kind")
@@ -314,15 +348,18 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
         if child.tag == "description":
             description = " ".join((child.text or "").split())
             continue
-        if child.tag not in ("link", "joint", "material"):
+        if child.tag == "material":
             raise reader.fail(
-                f"unknown element <{child.tag}>; a module holds <description>, "
-                "<link>, <joint> and <material>",
+                "a top-level <material> would be defined once per module of a composition; "
+                "define the material inside the <visual> that uses it",
+                child,
+            )
+        if child.tag not in ("link", "joint"):
+            raise reader.fail(
+                f"unknown element <{child.tag}>; a module holds <description>, <link> and <joint>",
                 child,
             )
         body.append(child)
-        if child.tag == "material":
-            continue
         local = _local(reader, child, "name")
         table = links if child.tag == "link" else joints
         if local in table:
@@ -394,6 +431,14 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
         lw = f"{where} <limit>"
         lower = reader.number(limit, "lower", where=lw)
         upper = reader.number(limit, "upper", where=lw)
+        low, high = rules.LIMIT_BOUNDS[jtype]
+        for value, which in ((lower, "lower"), (upper, "upper")):
+            if not low <= value <= high:
+                raise reader.fail(
+                    f"'{which}' of a {jtype} joint must be in [{low:g}, {high:g}], got {value:g}",
+                    limit,
+                    lw,
+                )
         if not lower < upper:
             raise reader.fail(f"lower ({lower:g}) must be < upper ({upper:g})", limit, lw)
         effort = reader.number(limit, "effort", where=lw, positive=True)
@@ -416,21 +461,7 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
             f"{PREFIX}{parent_of[in_link][0]} is its parent",
             links[in_link],
         )
-    for link in links:
-        seen = {link}
-        cursor = link
-        while cursor in parent_of:
-            cursor = parent_of[cursor][1]
-            if cursor in seen:
-                raise reader.fail(
-                    f"the joints form a cycle through link {PREFIX}{cursor}", links[cursor]
-                )
-            seen.add(cursor)
-        if cursor != in_link:
-            raise reader.fail(
-                f"link {PREFIX}{link} is not connected to the in frame {PREFIX}{in_link}",
-                links[link],
-            )
+    _check_tree(reader, links, parent_of, in_link)
 
     path_joints: list[str] = []  # joints from in to out, proximal first
     cursor = out_link
@@ -494,6 +525,123 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
         T_joint_out=T_joint_out,
         template=template,
     )
+
+
+def _parse_xml(path: Path, data: bytes) -> etree._Element:
+    """The root of a fragment, refusing DTDs, entities and processing instructions."""
+    parser = etree.XMLParser(
+        resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False
+    )
+    try:
+        root = etree.fromstring(data, parser)
+    except etree.XMLSyntaxError as e:
+        raise ModuleError(path, f"malformed XML: {e.msg}", line=e.lineno) from e
+    tree = root.getroottree()
+    if tree.docinfo.doctype or tree.docinfo.internalDTD is not None:
+        line = data[: max(data.find(b"<!DOCTYPE"), 0)].count(b"\n") + 1
+        raise ModuleError(
+            path,
+            "a DOCTYPE (DTD, entities) is not allowed in a module file; write values out",
+            line=line,
+        )
+    node: etree._Element | None = root.getprevious()
+    while node is not None:
+        if isinstance(node, etree._ProcessingInstruction):
+            raise ModuleError(path, "processing instructions are not allowed", line=node.sourceline)
+        node = node.getprevious()
+    for element in root.iter():
+        if isinstance(element, etree._ProcessingInstruction):
+            raise ModuleError(
+                path, "processing instructions are not allowed", line=element.sourceline
+            )
+        if isinstance(element, etree._Entity):
+            raise ModuleError(path, "entity references are not allowed", line=element.sourceline)
+    return root
+
+
+def _check_vocabulary(reader: _Reader, root: etree._Element) -> None:
+    """Refuse unknown, namespaced or refused elements and attributes; check every number."""
+    _check_attributes(reader, root, rules.MODULE_ATTRIBUTES)
+    for child in root:
+        if not isinstance(child.tag, str):
+            continue
+        if child.tag in rules.TOP_ATTRIBUTES:
+            _check_attributes(reader, child, rules.TOP_ATTRIBUTES[child.tag])
+            _check_children(reader, child)
+        elif child.tag == "description":
+            _check_attributes(reader, child, frozenset())
+            if len(child):
+                raise reader.fail("<description> holds text only", child)
+        elif "{" in child.tag:
+            raise reader.fail(
+                f"namespaced element {child.tag} (e.g. XInclude) is not allowed", child
+            )
+
+
+def _check_children(reader: _Reader, element: etree._Element) -> None:
+    allowed = rules.ELEMENTS.get(str(element.tag), {})
+    for child in element:
+        if not isinstance(child.tag, str):  # comments
+            continue
+        tag = child.tag
+        if tag in rules.REFUSED:
+            raise reader.fail(rules.REFUSED[tag], child)
+        if tag not in allowed:
+            valid = ", ".join(f"<{t}>" for t in allowed) or "nothing"
+            raise reader.fail(f"unknown element <{tag}> in <{element.tag}>; valid: {valid}", child)
+        _check_attributes(reader, child, allowed[tag])
+        for attribute in child.attrib:
+            key = (tag, str(attribute))
+            if key in rules.NUMBER_BOUNDS or key in (("limit", "lower"), ("limit", "upper")):
+                size = rules.VECTOR_SIZES.get(key, 1)
+                if size == 1:
+                    reader.number(
+                        child,
+                        str(attribute),
+                        positive=key in rules.POSITIVE,
+                        minimum=0.0 if key in rules.NON_NEGATIVE else None,
+                    )
+                else:
+                    reader.floats(child, str(attribute), size)
+        _check_children(reader, child)
+
+
+def _check_attributes(reader: _Reader, element: etree._Element, allowed: frozenset[str]) -> None:
+    for attribute in element.attrib:
+        if attribute not in allowed:
+            valid = ", ".join(sorted(allowed)) or "none"
+            raise reader.fail(
+                f"unknown attribute {str(attribute)!r:.60} of <{element.tag}>; valid: {valid}",
+                element,
+            )
+
+
+def _check_tree(
+    reader: _Reader,
+    links: dict[str, etree._Element],
+    parent_of: dict[str, tuple[str, str]],
+    in_link: str,
+) -> None:
+    """Every link reaches the in frame through its parents, without cycles (linear time)."""
+    rooted = {in_link}
+    for link in links:
+        trail: list[str] = []
+        on_trail: set[str] = set()
+        cursor = link
+        while cursor not in rooted:
+            if cursor in on_trail:
+                raise reader.fail(
+                    f"the joints form a cycle through link {PREFIX}{cursor}", links[cursor]
+                )
+            if cursor not in parent_of:
+                raise reader.fail(
+                    f"link {PREFIX}{link} is not connected to the in frame {PREFIX}{in_link}",
+                    links[link],
+                )
+            trail.append(cursor)
+            on_trail.add(cursor)
+            cursor = parent_of[cursor][1]
+        rooted.update(trail)
 
 
 def _strip(xml: str) -> str:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 import sqlite3
+import stat
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -110,8 +111,23 @@ class RecordStore:
                 data TEXT NOT NULL
             );
             CREATE INDEX IF NOT EXISTS compositions_stage ON compositions(stage, passed);
+            CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+            CREATE TABLE IF NOT EXISTS files (path TEXT PRIMARY KEY, sha256 TEXT NOT NULL);
             """
         )
+
+    def write_meta(self, meta: Mapping[str, Any]) -> None:
+        """Store run facts (synth version, format, task and library hashes), JSON-encoded."""
+        self.connection.executemany(
+            "INSERT OR REPLACE INTO meta VALUES (?, ?)",
+            [(k, json.dumps(v, sort_keys=True)) for k, v in meta.items()],
+        )
+        self.connection.commit()
+
+    def write_files(self, hashes: Mapping[str, str]) -> None:
+        """Store the sha256 of files written into the folder (paths relative to it)."""
+        self.connection.executemany("INSERT OR REPLACE INTO files VALUES (?, ?)", hashes.items())
+        self.connection.commit()
 
     def write(self, records: Sequence[Record]) -> None:
         """Insert or replace records and commit."""
@@ -137,13 +153,78 @@ class RecordStore:
         self.connection.close()
 
 
+def _connect(path: Path) -> tuple[Path, sqlite3.Connection]:
+    """A read-only connection to a folder's store (or a store file), checked to be synth's.
+
+    Raises:
+        ResultsError: No store, or a file that is not a synth store (truncated, another
+            database, a store without the compositions and meta tables).
+    """
+    db = path / DATABASE if path.is_dir() else path
+    if not db.is_file():
+        raise ResultsError(f"{db}: no record store; is {path} a synth results folder?")
+    connection = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    try:
+        tables = {
+            row[0]
+            for row in connection.execute("SELECT name FROM sqlite_master WHERE type='table'")
+        }
+        missing = {"compositions", "meta", "files"} - tables
+        if missing:
+            raise ResultsError(f"{db}: not a synth store (no {', '.join(sorted(missing))} table)")
+    except sqlite3.DatabaseError as e:
+        connection.close()
+        raise ResultsError(f"{db}: not a synth store ({e})") from e
+    except ResultsError:
+        connection.close()
+        raise
+    return db, connection
+
+
+def _rows(db: Path, connection: sqlite3.Connection, query: str, args: Sequence[object] = ()):
+    """Rows of a query, with database damage as one ResultsError."""
+    try:
+        yield from connection.execute(query, args)
+    except sqlite3.DatabaseError as e:
+        raise ResultsError(f"{db}: not a synth store ({e})") from e
+
+
+def _record(db: Path, row: tuple[Any, ...]) -> Record:
+    idx, name, dof, st, ok, reason, data = row
+    try:
+        return Record(idx, name, dof, st, bool(ok), reason, json.loads(data))
+    except (TypeError, ValueError) as e:
+        raise ResultsError(f"{db}: record {idx}: data is not valid JSON ({e})") from e
+
+
+def read_meta(folder: Path | str) -> dict[str, Any]:
+    """The run facts of a folder's store (``synth``, ``format``, ``task``, hashes)."""
+    db, connection = _connect(Path(folder))
+    try:
+        meta = {}
+        for key, value in _rows(db, connection, "SELECT key, value FROM meta"):
+            try:
+                meta[key] = json.loads(value)
+            except (TypeError, ValueError) as e:
+                raise ResultsError(f"{db}: meta {key!r} is not valid JSON") from e
+        return meta
+    finally:
+        connection.close()
+
+
+def read_file_hashes(folder: Path | str) -> dict[str, str]:
+    """The sha256 of every file the run wrote, by path relative to the folder."""
+    db, connection = _connect(Path(folder))
+    try:
+        return dict(_rows(db, connection, "SELECT path, sha256 FROM files"))
+    finally:
+        connection.close()
+
+
 def read_records(
     path: Path, *, stage: str | None = None, passed: bool | None = None
 ) -> Iterator[Record]:
     """Records of a results folder's store (or a store file), in index order."""
-    db = path / DATABASE if path.is_dir() else path
-    if not db.exists():
-        raise ResultsError(f"{db}: no record store; is {path} a synth results folder?")
     query = "SELECT idx, name, dof, stage, passed, reason, data FROM compositions"
     args: list[object] = []
     where = []
@@ -155,12 +236,10 @@ def read_records(
         args.append(int(passed))
     if where:
         query += " WHERE " + " AND ".join(where)
-    connection = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    db, connection = _connect(path)
     try:
-        for idx, name, dof, st, ok, reason, data in connection.execute(
-            query + " ORDER BY idx", args
-        ):
-            yield Record(idx, name, dof, st, bool(ok), reason, json.loads(data))
+        for row in _rows(db, connection, query + " ORDER BY idx", args):
+            yield _record(db, row)
     finally:
         connection.close()
 
@@ -168,19 +247,96 @@ def read_records(
 def read_summary(folder: Path | str) -> dict[str, Any]:
     """The ``summary.json`` of a results folder."""
     path = Path(folder) / SUMMARY
-    try:
-        summary: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
+    if not Path(folder).is_dir():
+        raise ResultsError(f"{folder}: not a folder; give a results folder of 'synth run'")
+    if not path.exists():
+        raise ResultsError(f"{folder}: no {SUMMARY}; give a folder written by 'synth run'")
+    summary = read_json_file(path, "summary")
+    if not isinstance(summary, dict):
         raise ResultsError(
-            f"{folder}: no {SUMMARY}; give a folder written by 'synth run'"
-        ) from None
-    except json.JSONDecodeError as e:
-        raise ResultsError(f"{path}: not valid JSON ({e})") from e
+            f"{path}: not a synth summary (a JSON object expected, got {type(summary).__name__})"
+        )
     if summary.get("format") != FORMAT:
         raise ResultsError(
-            f"{path}: results format {summary.get('format')!r}; this synth reads format {FORMAT}"
+            f"{path}: format: results format {summary.get('format')!r}; "
+            f"this synth reads format {FORMAT}"
         )
+    check_shape(path, summary, SUMMARY_SHAPE)
     return summary
+
+
+SUMMARY_SHAPE: dict[str, Any] = {
+    "task": {
+        "base_position": list,
+        "base_rpy": list,
+        "start": {"position": list, "tolerance": float},
+        "goal": {"position": list, "tolerance": float},
+        "force": list,
+        "moment": list,
+        "module_gravity": bool,
+        "gravity": list,
+        "obstacles": list,
+        "dt": float,
+        "min_dof": int,
+        "max_dof": int,
+        "planner": {"check_factor": int},
+    },
+    "library": {"name": str, "path": str, "modules": list},
+    "total": int,
+    "stages": list,
+    "survivors": list,
+    "interrupted": bool,
+}
+"""The keys (and their JSON types) that readers of ``summary.json`` rely on."""
+
+
+def check_shape(
+    path: Path, data: Mapping[str, Any], shape: Mapping[str, Any], at: str = ""
+) -> None:
+    """Raise a ResultsError naming the first key of ``shape`` missing or mistyped in data."""
+    for key, kind in shape.items():
+        name = f"{at}{key}"
+        if key not in data:
+            raise ResultsError(f"{path}: {name}: missing; the file is damaged or not synth's")
+        value = data[key]
+        if isinstance(kind, dict):
+            if not isinstance(value, dict):
+                raise ResultsError(f"{path}: {name}: must be an object, got {value!r:.40}")
+            check_shape(path, value, kind, f"{name}.")
+            continue
+        ok = (
+            isinstance(value, int | float) and not isinstance(value, bool)
+            if kind is float
+            else isinstance(value, kind) and (kind is bool or not isinstance(value, bool))
+        )
+        if not ok:
+            raise ResultsError(
+                f"{path}: {name}: must be {'a number' if kind is float else kind.__name__}, "
+                f"got {value!r:.40}"
+            )
+
+
+MAX_JSON_BYTES = 256 * 2**20
+
+
+def read_json_file(path: Path, what: str) -> Any:
+    """A JSON file of a results folder (a regular file, bounded size, UTF-8)."""
+    try:
+        st = path.stat()
+    except OSError as e:
+        raise ResultsError(f"{path}: cannot read the {what} ({e.strerror})") from e
+    if not stat.S_ISREG(st.st_mode):
+        raise ResultsError(f"{path}: not a regular file")
+    if st.st_size > MAX_JSON_BYTES:
+        raise ResultsError(f"{path}: {st.st_size} bytes; a {what} is at most {MAX_JSON_BYTES}")
+    try:
+        return json.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as e:
+        raise ResultsError(f"{path}: not UTF-8 (byte {e.start}: {e.reason})") from e
+    except RecursionError:
+        raise ResultsError(f"{path}: JSON nested too deeply") from None
+    except ValueError as e:
+        raise ResultsError(f"{path}: not valid JSON ({e})") from e
 
 
 def read_survivor(folder: Path | str, name: str) -> dict[str, Any]:
@@ -194,7 +350,9 @@ def read_survivor(folder: Path | str, name: str) -> dict[str, Any]:
             else "the run has no survivors"
         )
         raise ResultsError(f"{name!r} is not a survivor of {folder}; {hint}")
-    data: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
+    data = read_json_file(path, "survivor file")
+    if not isinstance(data, dict):
+        raise ResultsError(f"{path}: not a survivor file (a JSON object expected)")
     return data
 
 
@@ -232,15 +390,14 @@ def explain_record(folder: Path | str, name: str) -> str:
 
 
 def _records_named(folder: Path, name: str) -> Iterator[Record]:
-    db = folder / DATABASE
-    if not db.exists():
-        raise ResultsError(f"{db}: no record store; is {folder} a synth results folder?")
-    connection = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    db, connection = _connect(folder)
     try:
-        for idx, nm, dof, st, ok, reason, data in connection.execute(
+        for row in _rows(
+            db,
+            connection,
             "SELECT idx, name, dof, stage, passed, reason, data FROM compositions WHERE name = ?",
             (name,),
         ):
-            yield Record(idx, nm, dof, st, bool(ok), reason, json.loads(data))
+            yield _record(db, row)
     finally:
         connection.close()

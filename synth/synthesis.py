@@ -25,7 +25,9 @@ from synth.executor import (
     block_count,
     default_workers,
 )
+from synth.folder import ResultsFolder, atomic_write, library_hash, sha256_bytes, task_hash
 from synth.library import ModuleLibrary, load_library
+from synth.limits import check_resources
 from synth.path import JointPath
 from synth.report import paper_reference
 from synth.results import (
@@ -164,10 +166,29 @@ def synthesize(
     library = library or load_library()
     stages = list(stages) if stages is not None else funnel_stages(task)
     total = len(Enumeration(library, task.min_dof, task.max_dof))
+    check_resources(task, library, total)
+    workers = max(1, min(workers or default_workers(), block_count(total, block_size)))
+    guard = ResultsFolder(out).__enter__() if out is not None else None
+    folder = guard.path if guard is not None else None
+    try:
+        return _run_funnel(task, library, stages, total, workers, block_size, folder, progress)
+    finally:
+        if guard is not None:
+            guard.release()
+
+
+def _run_funnel(
+    task: Task,
+    library: ModuleLibrary,
+    stages: list[Stage],
+    total: int,
+    workers: int,
+    block_size: int,
+    folder: Path | None,
+    progress: Progress | None,
+) -> SynthesisResult:
     blocks = block_count(total, block_size)
-    workers = max(1, min(workers or default_workers(), blocks))
-    folder = Path(out) if out is not None else None
-    store = _open_store(folder) if folder else None
+    store = _open_store(folder, task, library) if folder else None
     records: dict[int, Record] = {}
     summaries: list[StageSummary] = []
     interrupted = False
@@ -220,15 +241,20 @@ def synthesize(
             summaries.append(StageSummary(stage.name, remaining, at, seconds, count))
     except KeyboardInterrupt:
         interrupted = True
-    finally:
+    except BaseException:
         executor.close()
         if store:
             store.close()
+        raise
+    executor.close()
     result = SynthesisResult(
         task, library, total, tuple(summaries), records, workers, interrupted, folder
     )
-    if folder:
-        write_results(result, folder)
+    if folder and store:
+        try:
+            write_results(result, folder, store)
+        finally:
+            store.close()
     return result
 
 
@@ -250,16 +276,22 @@ def _with_baseline(record: Record, verdict: Record) -> Record:
     )
 
 
-def _open_store(folder: Path) -> RecordStore:
-    folder.mkdir(parents=True, exist_ok=True)
-    for stale in (folder / DATABASE, folder / f"{DATABASE}-wal", folder / f"{DATABASE}-shm"):
-        stale.unlink(missing_ok=True)
-    survivors = folder / SURVIVORS
-    if survivors.is_dir():
-        for old in survivors.iterdir():
-            if old.suffix in (".urdf", ".json"):
-                old.unlink()
-    return RecordStore(folder / DATABASE)
+def _open_store(folder: Path, task: Task, library: ModuleLibrary) -> RecordStore:
+    """A new store in a folder that ResultsFolder has checked, locked and cleaned."""
+    store = RecordStore(folder / DATABASE)
+    data = task_dict(task)
+    store.write_meta(
+        {
+            "synth": __version__,
+            "format": FORMAT,
+            "task": data,
+            "task_sha256": task_hash(data),
+            "library_path": str(library.path),
+            "library_modules": list(library.modules),
+            "library_sha256": library_hash(m.path for m in library),
+        }
+    )
+    return store
 
 
 def survivor_document(record: Record, task: Task) -> dict[str, Any]:
@@ -289,17 +321,25 @@ def survivor_document(record: Record, task: Task) -> dict[str, Any]:
     return document
 
 
-def write_results(result: SynthesisResult, folder: Path) -> None:
-    """Write ``summary.json`` and the survivors' URDF and JSON files."""
-    folder.mkdir(parents=True, exist_ok=True)
+def write_results(result: SynthesisResult, folder: Path, store: RecordStore) -> None:
+    """Write the survivors' URDF and JSON files, then ``summary.json`` last.
+
+    The sha256 of each file goes into the store before the file is renamed into place, so
+    ``synth check`` can tell a file synth wrote from one changed afterwards.
+    """
     survivors = folder / SURVIVORS
     survivors.mkdir(exist_ok=True)
     enumeration = Enumeration(result.library, result.task.min_dof, result.task.max_dof)
+    files: dict[str, str] = {}
+    pending: list[tuple[Path, str]] = []
     for record in result.survivors:
         composition = enumeration.at(record.index)
-        (survivors / f"{record.name}.urdf").write_text(assemble_urdf(composition), encoding="utf-8")
         document = survivor_document(record, result.task)
-        (survivors / f"{record.name}.json").write_text(
-            json.dumps(document, indent=1), encoding="utf-8"
-        )
-    (folder / SUMMARY).write_text(json.dumps(result.summary(), indent=2), encoding="utf-8")
+        pending.append((survivors / f"{record.name}.urdf", assemble_urdf(composition)))
+        pending.append((survivors / f"{record.name}.json", json.dumps(document, indent=1)))
+    pending.append((folder / SUMMARY, json.dumps(result.summary(), indent=2)))
+    for path, text in pending:
+        files[path.relative_to(folder).as_posix()] = sha256_bytes(text.encode("utf-8"))
+    store.write_files(files)
+    for path, text in pending:
+        atomic_write(path, text)

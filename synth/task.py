@@ -19,7 +19,9 @@ from typing import Any, Literal
 import numpy as np
 
 from synth.exceptions import TaskError
+from synth.files import MAX_TASK_BYTES, read_utf8
 from synth.ik import IKSettings, Target
+from synth.limits import MAX_NAME, MAX_OBSTACLES, check_task, task_bound
 from synth.transforms import rpy_matrix, transform
 
 Planner = Literal["proposed", "rrt", "both"]
@@ -182,10 +184,9 @@ class Task:
     def load(cls, path: Path | str) -> Task:
         """Read and validate a task file (TOML)."""
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as e:
-            raise TaskError(path, "", f"cannot read the task file: {e.strerror}") from e
+        text = read_utf8(
+            path, MAX_TASK_BYTES, lambda problem: TaskError(path, "", f"the task file {problem}")
+        )
         return cls.from_toml(text, source=str(path))
 
     @classmethod
@@ -195,12 +196,18 @@ class Task:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:
             raise TaskError(source, "", f"malformed TOML: {e}") from e
+        except RecursionError:
+            raise TaskError(source, "", "malformed TOML: nested too deeply") from None
+        except ValueError as e:  # e.g. an integer literal of more than 4300 digits
+            raise TaskError(source, "", f"malformed TOML: {e}") from None
         return cls.from_dict(data, source=source)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], source: str = "<task>") -> Task:
         """Build and validate a task from a mapping with the TOML file's structure."""
-        return _Parser(source).task(data)
+        task = _Parser(source).task(data)
+        check_task(task)
+        return task
 
     @classmethod
     def default(cls) -> Task:
@@ -237,6 +244,7 @@ _TOP = {
 class _Parser:
     def __init__(self, source: str):
         self.source = source
+        self.large_tolerance = False  # [ik] large_tolerance = true lifts the 1 cm cap
 
     def fail(self, name: str, problem: str) -> TaskError:
         return TaskError(self.source, name, problem)
@@ -249,9 +257,10 @@ class _Parser:
         required: set[str] = frozenset(),  # type: ignore[assignment]
     ) -> Mapping[str, Any]:
         if not isinstance(data, Mapping):
-            raise self.fail(name, f"must be a table, got {type(data).__name__}")
+            raise self.fail(name or "the file", f"must be a table, got {type(data).__name__}")
         for key in data:
             if key not in allowed:
+                key = key if key.isidentifier() and len(key) <= 60 else _short(key)
                 raise self.fail(
                     f"{name}.{key}" if name else key,
                     f"unknown key; valid keys: {', '.join(sorted(allowed))}",
@@ -271,10 +280,11 @@ class _Parser:
         maximum: float | None = None,
     ) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(name, f"must be a number, got {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
+            raise self.fail(name, f"must be a number, got {_short(value)}")
+        if isinstance(value, float) and not math.isfinite(value):
             raise self.fail(name, f"must be a finite number, got {value}")
+        self.bounded(value, name)
+        value = float(value)
         if positive and value <= 0:
             raise self.fail(name, f"must be > 0, got {value:g}")
         if minimum is not None and value < minimum:
@@ -285,14 +295,36 @@ class _Parser:
 
     def integer(self, value: Any, name: str, minimum: int) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(name, f"must be an integer, got {value!r}")
+            raise self.fail(name, f"must be an integer, got {_short(value)}")
+        self.bounded(value, name)
         if value < minimum:
             raise self.fail(name, f"must be >= {minimum}, got {value}")
         return value
 
+    def bounded(self, value: float, name: str) -> None:
+        """Refuse a number outside its field's bound (``synth.limits.TASK_BOUNDS``)."""
+        bound = task_bound(name, large_tolerance=self.large_tolerance)
+        if bound is None:
+            return
+        problem = bound.problem(value)
+        if problem is not None:
+            hint = ""
+            if name.endswith("tolerance") and not self.large_tolerance and value <= 1.0:
+                hint = " (set ik.large_tolerance = true if so loose a tolerance is intended)"
+            raise self.fail(name, problem + hint)
+
+    def string(self, value: Any, name: str) -> str:
+        if not isinstance(value, str):
+            raise self.fail(name, f"must be a string, got {_short(value)}")
+        if len(value) > MAX_NAME or not value.isprintable():
+            raise self.fail(
+                name, f"must be at most {MAX_NAME} printable characters, got {_short(value)}"
+            )
+        return value
+
     def vector(self, value: Any, name: str) -> tuple[float, float, float]:
         if not isinstance(value, list) or len(value) != 3:
-            raise self.fail(name, f"must be a list of 3 numbers, got {value!r}")
+            raise self.fail(name, f"must be a list of 3 numbers, got {_short(value)}")
         x, y, z = (self.number(v, f"{name}[{i}]") for i, v in enumerate(value))
         return (x, y, z)
 
@@ -317,9 +349,7 @@ class _Parser:
     def obstacle(self, data: Any, name: str) -> Sphere:
         t = self.table(data, name, {"type", "name", "center", "radius", "size", "rpy"}, {"center"})
         kind = t.get("type", "sphere")
-        label = t.get("name", "")
-        if not isinstance(label, str):
-            raise self.fail(f"{name}.name", f"must be a string, got {label!r}")
+        label = self.string(t.get("name", ""), f"{name}.name")
         center = self.vector(t["center"], f"{name}.center")
         if kind == "sphere":
             for key in ("size", "rpy"):
@@ -344,9 +374,7 @@ class _Parser:
 
     def task(self, data: Mapping[str, Any]) -> Task:
         top = self.table(data, "", _TOP, {"start", "goal"})
-        name = top.get("name", "task")
-        if not isinstance(name, str):
-            raise self.fail("name", f"must be a string, got {name!r}")
+        name = self.string(top.get("name", "task"), "name")
         seed = self.integer(top.get("seed", 0), "seed", 0)
 
         ikt = self.table(
@@ -359,8 +387,13 @@ class _Parser:
                 "max_solutions",
                 "tolerance",
                 "orientation_tolerance",
+                "large_tolerance",
             },
         )
+        large = ikt.get("large_tolerance", False)
+        if not isinstance(large, bool):
+            raise self.fail("ik.large_tolerance", f"must be true or false, got {_short(large)}")
+        self.large_tolerance = large
         defaults = IKSettings()
         ik = IKSettings(
             tolerance=self.number(
@@ -393,12 +426,16 @@ class _Parser:
         module_gravity = payload.get("module_gravity", False)
         if not isinstance(module_gravity, bool):
             raise self.fail(
-                "payload.module_gravity", f"must be true or false, got {module_gravity!r}"
+                "payload.module_gravity", f"must be true or false, got {_short(module_gravity)}"
             )
 
         obstacles_data = top.get("obstacles", [])
         if not isinstance(obstacles_data, list):
             raise self.fail("obstacles", "must be an array of tables ([[obstacles]])")
+        if len(obstacles_data) > MAX_OBSTACLES:
+            raise self.fail(
+                "obstacles", f"holds {len(obstacles_data)} obstacles; at most {MAX_OBSTACLES}"
+            )
         obstacles = tuple(self.obstacle(o, f"obstacles[{i}]") for i, o in enumerate(obstacles_data))
         for i, sphere in enumerate(obstacles):
             for label, wp in (("start", start), ("goal", goal)):
@@ -412,7 +449,7 @@ class _Parser:
                     )
 
         path = self.table(top.get("path", {}), "path", {"dt"})
-        dt = self.number(path.get("dt", 0.004), "path.dt", positive=True, maximum=0.5)
+        dt = self.number(path.get("dt", 0.004), "path.dt", positive=True)
         dof = self.table(top.get("dof", {}), "dof", {"min", "max"})
         min_dof = self.integer(dof.get("min", 2), "dof.min", 1)
         max_dof = self.integer(dof.get("max", 6), "dof.max", 1)
@@ -435,9 +472,10 @@ class _Parser:
         )
         pd = PlannerSettings()
         method = pl.get("method", pd.method)
-        if method not in PLANNERS:
+        if not isinstance(method, str) or method not in PLANNERS:
             raise self.fail(
-                "planner.method", f"unknown planner {method!r}; valid: {', '.join(PLANNERS)}"
+                "planner.method",
+                f"unknown planner {_short(method)}; valid: {', '.join(PLANNERS)}",
             )
         planner = PlannerSettings(
             method=method,
@@ -485,3 +523,9 @@ class _Parser:
             seed=seed,
             source=self.source,
         )
+
+
+def _short(value: Any) -> str:
+    """A value for a message: its repr, cut to 60 characters."""
+    text = repr(value) if not isinstance(value, int) or abs(value) < 10**30 else "a huge integer"
+    return text if len(text) <= 60 else text[:57] + "..."

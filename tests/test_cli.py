@@ -69,7 +69,7 @@ def test_export_many_into_a_folder(tmp_path):
         (("export", "B-J1-L9-EE1", "-o", "x.urdf"), "unknown module 'L9'"),
         (("export", "--indices", "one:two", "--dir", "d"), "--indices 'one:two'"),
         (("count", "--library", "/nonexistent/folder"), "not a folder"),
-        (("run", "/nonexistent/task.toml"), "cannot read the task file"),
+        (("run", "/nonexistent/task.toml"), "the task file cannot be read"),
         (("run", "--planner", "astar", "--out", "x"), "unknown planner 'astar'"),
     ],
 )

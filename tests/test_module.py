@@ -113,7 +113,7 @@ def test_link_dh_roles_match_design(library):
             "'xyz' must be a finite number",
         ),
         (J1.replace('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>'), "<axis>", "axis is zero"),
-        (J1.replace('<axis xyz="0 0 1"/>', '<axis xyz="0 0 2"/>'), "<axis>", "norm 2"),
+        (J1.replace('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0.5"/>'), "<axis>", "norm 0.5"),
         (
             J1.replace('<mass value="2.0"/>', '<mass value="-2.0"/>'),
             "<mass>",
@@ -175,12 +175,13 @@ def test_error_names_the_line(tmp_path):
     assert f"J1.xml:{line}:" in str(info.value)
 
 
-def test_dtd_entities_are_not_expanded(tmp_path):
+def test_dtd_entities_are_refused(tmp_path):
     evil = J1.replace(
         '<?xml version="1.0"?>',
         '<?xml version="1.0"?>\n<!DOCTYPE m [<!ENTITY x SYSTEM "file:///etc/passwd">]>',
     ).replace("Revolute joint", "&x;")
     path = tmp_path / "J1.xml"
     path.write_text(evil)
-    spec = parse_module(path)
-    assert "root:" not in spec.description
+    with pytest.raises(ModuleError, match="DOCTYPE") as info:
+        parse_module(path)
+    assert info.value.line == 2 and "root:" not in str(info.value)

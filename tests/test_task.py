@@ -61,8 +61,9 @@ def test_box_obstacle_is_enclosed_by_its_smallest_sphere():
         (("[path]", "[path]\nspeed = 2"), "path.speed", "unknown key; valid keys: dt"),
         (("dt = 0.004", 'dt = "fast"'), "path.dt", "must be a number"),
         (("dt = 0.004", "dt = nan"), "path.dt", "must be a finite number"),
-        (("dt = 0.004", "dt = -0.1"), "path.dt", "must be > 0"),
-        (("radius = 0.3", "radius = -0.3"), "obstacles[0].radius", "must be >= 0"),
+        (("dt = 0.004", "dt = -0.1"), "path.dt", "must be in [0.0001, 0.1], got -0.1"),
+        (("dt = 0.004", "dt = 1e-9"), "path.dt", "must be in [0.0001, 0.1], got 1e-09"),
+        (("radius = 0.3", "radius = -0.3"), "obstacles[0].radius", "must be in [0, 100] m"),
         (("center = [0.5, 0.2, 1.3]", "center = [0.5, 0.2]"), "obstacles[0].center", "list of 3"),
         (
             ("center = [0.5, 0.2, 1.3]", "center = [1.5, 1.5, 2.0]"),
@@ -71,7 +72,7 @@ def test_box_obstacle_is_enclosed_by_its_smallest_sphere():
         ),
         (("min = 2", "min = 7"), "dof.max", "must be >= dof.min"),
         (('method = "both"', 'method = "astar"'), "planner.method", "valid: proposed, rrt, both"),
-        (("seeds = 8 ", "seeds = 0 "), "ik.seeds", "must be >= 1"),
+        (("seeds = 8 ", "seeds = 0 "), "ik.seeds", "must be in [1, 256], got 0"),
         (("seed = 0 ", "seed = 1.5 "), "seed", "must be an integer"),
         (("[goal]", "[goal]\nheading = 1"), "goal.heading", "unknown key"),
         (("[start]", "[begin]"), "begin", "unknown key"),
@@ -98,7 +99,7 @@ def test_task_errors_name_the_field(change, field, phrase):
 def test_malformed_toml_and_missing_file(tmp_path):
     with pytest.raises(TaskError, match="malformed TOML"):
         Task.from_toml("[start\nposition = 1")
-    with pytest.raises(TaskError, match="cannot read the task file"):
+    with pytest.raises(TaskError, match="the task file cannot be read"):
         Task.load(tmp_path / "missing.toml")
     with pytest.raises(TaskError, match="start: is required"):
         Task.from_toml("[goal]\nposition = [1, 0, 0]")
