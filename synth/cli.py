@@ -13,6 +13,7 @@ import typer
 from typer.core import TyperGroup
 
 from synth.exceptions import SynthError
+from synth.limits import MAX_DOF, MAX_EXPORT
 
 if TYPE_CHECKING:
     from synth.composition import Enumeration
@@ -27,6 +28,10 @@ class _Commands(TyperGroup):
             return super().invoke(ctx)
         except SynthError as e:
             typer.echo(f"error: {e}", err=True)
+            raise typer.Exit(1) from None
+        except OSError as e:  # a file the user named cannot be written or read
+            where = f"{e.filename}: " if e.filename else ""
+            typer.echo(f"error: {where}{e.strerror or e}", err=True)
             raise typer.Exit(1) from None
 
 
@@ -48,8 +53,8 @@ LibraryOption = Annotated[
         show_default=False,
     ),
 ]
-MinDof = Annotated[int, typer.Option("--min-dof", min=1, help="Smallest DOF.")]
-MaxDof = Annotated[int, typer.Option("--max-dof", min=1, help="Largest DOF.")]
+MinDof = Annotated[int, typer.Option("--min-dof", min=1, max=MAX_DOF, help="Smallest DOF.")]
+MaxDof = Annotated[int, typer.Option("--max-dof", min=1, max=MAX_DOF, help="Largest DOF.")]
 
 
 def _library(path: Path | None) -> ModuleLibrary:
@@ -142,6 +147,11 @@ def export(
             raise CompositionError(
                 f"--indices {indices!r}: give K1:K2 with whole numbers, e.g. 1:100"
             ) from None
+        if not 1 <= first <= last <= enumeration.size or last - first >= MAX_EXPORT:
+            raise CompositionError(
+                f"--indices {indices!r}: give 1 <= K1 <= K2 <= {enumeration.size} (N for "
+                f"DOF {min_dof} to {max_dof}), at most {MAX_EXPORT} at once"
+            )
         chosen += [enumeration.at(k) for k in range(first, last + 1)]
     if not chosen:
         raise CompositionError("nothing to export: give composition names or --indices K1:K2")
@@ -280,9 +290,20 @@ def explain(
 def check(
     results: Annotated[Path, typer.Argument(help="Results folder of 'synth run'.")],
 ) -> None:
-    """Re-check every survivor independently: yourdfpy FK of its URDF, limits, torques."""
+    """Re-check every survivor independently: yourdfpy FK of its URDF, limits, torques.
+
+    First the folder is compared with what the run wrote (store, hashes, samples, limits);
+    any difference is listed and the re-check does not run on tampered data.
+    """
+    from synth.integrity import verify_results
     from synth.recheck import recheck_results
 
+    tampered = verify_results(results)
+    for problem in tampered:
+        typer.echo(f"tampered: {results}/{problem}")
+    if tampered:
+        typer.echo(f"{len(tampered)} difference(s) from what 'synth run' wrote", err=True)
+        raise typer.Exit(1)
     reports = recheck_results(results)
     failed = [r for r in reports if not r.ok]
     for r in reports:

@@ -62,6 +62,7 @@ MAX_OBSTACLES = 1000
 MAX_SAMPLES = 100_001  # path samples per path at the fine re-check: 1 / dt * check_factor + 1
 MAX_COMPOSITIONS = 5_000_000
 MAX_NAME = 200  # characters of a task or obstacle name
+MAX_EXPORT = 100_000  # URDF files one 'synth export --indices' writes
 
 TASK_BOUNDS: dict[str, Bound] = {
     "seed": Bound(0, 2**63 - 1),

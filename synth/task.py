@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 
@@ -478,7 +478,7 @@ class _Parser:
                 f"unknown planner {_short(method)}; valid: {', '.join(PLANNERS)}",
             )
         planner = PlannerSettings(
-            method=method,
+            method=cast(Planner, method),
             extension=self.number(
                 pl.get("extension", pd.extension), "planner.extension", minimum=0.0
             ),
