@@ -137,6 +137,7 @@ def export(
     """Write compositions as URDF files."""
     from synth.assembly import assemble_urdf
     from synth.exceptions import CompositionError
+    from synth.folder import write_file
 
     enumeration = _enumeration(library, min_dof, max_dof)
     chosen = [enumeration.parse(n) for n in names or []]
@@ -158,16 +159,14 @@ def export(
     if output is not None:
         if len(chosen) != 1 or directory is not None:
             raise CompositionError("-o/--output writes one composition; use --dir for several")
-        output.write_text(assemble_urdf(chosen[0]), encoding="utf-8")
+        write_file(output, assemble_urdf(chosen[0]))
         typer.echo(f"wrote {output}")
         return
     if directory is None:
         raise CompositionError("say where to write: -o FILE.urdf for one composition, --dir DIR")
     directory.mkdir(parents=True, exist_ok=True)
     for composition in chosen:
-        (directory / f"{composition.name}.urdf").write_text(
-            assemble_urdf(composition), encoding="utf-8"
-        )
+        write_file(directory / f"{composition.name}.urdf", assemble_urdf(composition))
     typer.echo(f"wrote {len(chosen)} URDF file(s) to {directory}")
 
 
@@ -189,10 +188,11 @@ def task(
     ] = None,
 ) -> None:
     """Check and show a task file, or write the built-in one out."""
+    from synth.folder import write_file
     from synth.task import Task, default_task_text
 
     if write is not None:
-        write.write_text(default_task_text(), encoding="utf-8")
+        write_file(write, default_task_text())
         typer.echo(f"wrote {write}")
         return
     t = Task.load(file) if file else Task.default()

@@ -52,6 +52,15 @@ def library_hash(files: Iterable[Path]) -> str:
     return digest.hexdigest()
 
 
+def write_file(path: Path, text: str) -> None:
+    """Write a file the user named; a failure is one ResultsError naming it."""
+    try:
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(text)
+    except OSError as e:
+        raise ResultsError(f"{path}: cannot write ({e.strerror or e})") from e
+
+
 def atomic_write(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file renamed into place."""
     temporary = path.with_name(f".{path.name}.tmp")

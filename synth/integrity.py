@@ -30,7 +30,9 @@ from synth.path import JointPath, sample_times
 from synth.results import (
     DATABASE,
     SUMMARY,
+    SURVIVOR_SHAPE,
     SURVIVORS,
+    check_shape,
     read_file_hashes,
     read_json_file,
     read_meta,
@@ -159,6 +161,10 @@ def _survivor_problems(
     document = read_json_file(path, "survivor file")
     if not isinstance(document, dict):
         return [f"{where}: not a JSON object"]
+    try:
+        check_shape(Path(where), document, SURVIVOR_SHAPE)
+    except ResultsError as e:
+        return [str(e)]
     problems = []
     try:
         problems += _path_problems(where, document, record, float(task["dt"]))

@@ -28,7 +28,7 @@ from lxml import etree
 
 from synth import urdf_rules as rules
 from synth.exceptions import ModuleError
-from synth.files import MAX_MODULE_BYTES, read_bytes
+from synth.files import MAX_MODULE_BYTES, decode_utf8, read_bytes
 from synth.transforms import axis_transform, transform
 
 Kind = Literal["base", "joint", "link", "end_effector"]
@@ -315,6 +315,7 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
             path, MAX_MODULE_BYTES, lambda problem: ModuleError(path, f"the module file {problem}")
         )
     data = text.encode() if isinstance(text, str) else text
+    decode_utf8(data, lambda problem: ModuleError(path, f"the module file {problem}"))
     root = _parse_xml(path, data)
     if root.tag != "module":
         raise reader.fail(f"the root element must be <module>, got <{root.tag}>", root)
@@ -537,6 +538,10 @@ def _parse_xml(path: Path, data: bytes) -> etree._Element:
     except etree.XMLSyntaxError as e:
         raise ModuleError(path, f"malformed XML: {e.msg}", line=e.lineno) from e
     tree = root.getroottree()
+    if (tree.docinfo.encoding or "UTF-8").upper() not in ("UTF-8", "UTF8"):
+        raise ModuleError(
+            path, f"declares encoding {tree.docinfo.encoding!r}; module files are UTF-8", line=1
+        )
     if tree.docinfo.doctype or tree.docinfo.internalDTD is not None:
         line = data[: max(data.find(b"<!DOCTYPE"), 0)].count(b"\n") + 1
         raise ModuleError(

@@ -262,7 +262,22 @@ def read_summary(folder: Path | str) -> dict[str, Any]:
             f"this synth reads format {FORMAT}"
         )
     check_shape(path, summary, SUMMARY_SHAPE)
+    for i, stage in enumerate(summary["stages"]):
+        if not isinstance(stage, dict):
+            raise ResultsError(f"{path}: stages[{i}]: must be an object, got {stage!r:.40}")
+        check_shape(path, stage, STAGE_SHAPE, f"stages[{i}].")
     return summary
+
+
+STAGE_SHAPE = {"name": str, "remaining": int, "seconds": float, "entered": int}
+SURVIVOR_SHAPE: dict[str, Any] = {
+    "T_world_base": list,
+    "q_start": list,
+    "q_goal": list,
+    "path": {"dt": float, "waypoints": list, "times": list, "q": list},
+    "ik_solutions": {"start": list, "goal": list},
+}
+"""The keys (and their JSON types) that readers of a survivor's JSON rely on."""
 
 
 SUMMARY_SHAPE: dict[str, Any] = {
@@ -353,6 +368,7 @@ def read_survivor(folder: Path | str, name: str) -> dict[str, Any]:
     data = read_json_file(path, "survivor file")
     if not isinstance(data, dict):
         raise ResultsError(f"{path}: not a survivor file (a JSON object expected)")
+    check_shape(path, data, SURVIVOR_SHAPE)
     return data
 
 

@@ -165,7 +165,7 @@ def synthesize(
     task = task or Task.default()
     library = library or load_library()
     stages = list(stages) if stages is not None else funnel_stages(task)
-    total = len(Enumeration(library, task.min_dof, task.max_dof))
+    total = Enumeration(library, task.min_dof, task.max_dof).size  # len() overflows
     check_resources(task, library, total)
     workers = max(1, min(workers or default_workers(), block_count(total, block_size)))
     guard = ResultsFolder(out).__enter__() if out is not None else None

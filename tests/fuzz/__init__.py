@@ -1,0 +1,1 @@
+"""The hostile-input corpus: generated cases and the runner that classifies them."""
