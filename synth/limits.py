@@ -114,7 +114,7 @@ def task_bound(field: str, *, large_tolerance: bool = False) -> Bound | None:
 
 # --------------------------------------------------------------------------- whole tasks
 
-_RECORD_BYTES = 2_000  # parent memory per composition record, measured about 1.1 kB
+_RECORD_BYTES = 2_000  # parent memory per record: 520 B measured for reach records (870 B peak)
 _MODEL_BYTES = 2_000_000  # a worker's cached Pinocchio and Coal models per candidate
 
 
