@@ -228,9 +228,9 @@ def run(
             show_default=False,
         ),
     ] = None,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Results folder to write.")] = Path(
-        "results"
-    ),
+    out: Annotated[  # a str: Path('') would silently become the current folder
+        str, typer.Option("--out", "-o", help="Results folder to write.")
+    ] = "results",
     planner: Annotated[
         str | None,
         typer.Option(

@@ -68,7 +68,10 @@ def test_a_large_tolerance_when_intended():
 def test_too_many_compositions_are_refused_before_the_run(library):
     text = default_task_text().replace("max = 6", "max = 12")
     task = Task.from_toml(text, source="t.toml")
-    with pytest.raises(TaskError, match=r"dof.max: gives 870712932 compositions with library 'paper'; synth runs at most"):
+    with pytest.raises(
+        TaskError,
+        match=r"dof.max: gives 870712932 compositions with library 'paper'; synth runs at most",
+    ):
         synthesize(task, library, workers=1)
     assert Enumeration(library, 2, 12).size > limits.MAX_COMPOSITIONS
 

@@ -542,7 +542,7 @@ def cli_cases() -> list[Case]:
         out_case("fifo", a_fifo, "fifo"),
         out_case("symlink", a_link, "link"),
         out_case("under a file", under_a_file, "file.txt"),
-        out_case("''", empty_name, "not made by synth"),
+        out_case("''", empty_name, "--out ''"),
     ]
     return cases
 

@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 
 from synth.exceptions import ModuleError, TaskError
 from synth.library import load_library
+from synth.limits import task_bound
 from synth.synthesis import synthesize
 from synth.task import Task, default_task_text
 from synth.urdf_rules import parse_number
@@ -80,7 +81,9 @@ def test_any_value_gives_a_task_or_one_task_error(field, value):
     except TaskError as e:
         assert "\n" not in str(e) and str(e).startswith("t.toml:")
         return
-    assert getattr(task, key, None) is not None or table_name in ("ik", "planner")
+    bound = task_bound(f"{table_name}.{key}")
+    assert bound is not None and isinstance(value, int | float) and not isinstance(value, bool)
+    assert bound.low <= value <= bound.high and task.source == "t.toml"
 
 
 @settings(max_examples=300, deadline=None)
