@@ -86,6 +86,10 @@ class ResultsFolder:
         self._lock: IO[str] | None = None
 
     def __enter__(self) -> ResultsFolder:
+        return self.open()
+
+    def open(self) -> ResultsFolder:
+        """Check, mark, lock and clean the folder; raise ResultsError when it is not safe."""
         self._check()
         self._acquire()
         try:

@@ -115,7 +115,8 @@ def task_bound(field: str, *, large_tolerance: bool = False) -> Bound | None:
 # --------------------------------------------------------------------------- whole tasks
 
 _RECORD_BYTES = 2_000  # parent memory per record: 520 B measured for reach records (870 B peak)
-_MODEL_BYTES = 2_000_000  # a worker's cached Pinocchio and Coal models per candidate
+_MODEL_BYTES = 300_000  # a cached robot per candidate: 130 kB RSS measured at 6 DOF
+_CACHED_MODELS = 2 * 1024  # robots the estimate allows in the workers' caches
 
 
 def check_task(task: Task) -> None:
@@ -183,9 +184,10 @@ def available_memory() -> int:
 def check_resources(task: Task, library: ModuleLibrary, total: int) -> None:
     """Refuse a run whose estimated memory exceeds what the machine has, before it starts.
 
-    The estimate: the parent keeps one record per composition (``_RECORD_BYTES``), and a
-    worker holds a path's samples at the fine re-check (samples x DOF x bodies x 16 doubles)
-    and the models of up to a block of candidates.
+    The estimate (coarse, on the safe side): the parent keeps one record per composition
+    (``_RECORD_BYTES``); a worker holds a path's samples at the fine re-check (samples x DOF x
+    bodies x 16 doubles); the workers cache a robot per candidate they keep (allowed for
+    ``_CACHED_MODELS`` of them).
 
     Raises:
         TaskError: Too many compositions, or the estimate above the available memory.
@@ -205,7 +207,7 @@ def check_resources(task: Task, library: ModuleLibrary, total: int) -> None:
     estimate = (
         total * _RECORD_BYTES
         + samples * dof * (2 * dof + 2) * 16 * 8
-        + min(total, 1024) * _MODEL_BYTES // 4
+        + min(total, _CACHED_MODELS) * _MODEL_BYTES
     )
     available = available_memory()
     if estimate > available:

@@ -168,7 +168,7 @@ def synthesize(
     total = Enumeration(library, task.min_dof, task.max_dof).size  # len() overflows
     check_resources(task, library, total)
     workers = max(1, min(workers or default_workers(), block_count(total, block_size)))
-    guard = ResultsFolder(out).__enter__() if out is not None else None
+    guard = ResultsFolder(out).open() if out is not None else None
     folder = guard.path if guard is not None else None
     try:
         return _run_funnel(task, library, stages, total, workers, block_size, folder, progress)

@@ -90,7 +90,7 @@ def test_a_second_run_on_the_same_folder_is_refused(tmp_path, tiny):
         with pytest.raises(ResultsError, match="another synth run"):
             synthesize(task, library, workers=1, out=out)
         with pytest.raises(ResultsError, match="another synth run"):
-            ResultsFolder(out).__enter__()
+            ResultsFolder(out).open()
     with ResultsFolder(out):  # released
         assert (out / LOCK).is_file()
 
