@@ -7,6 +7,7 @@ Run as a script for the table of outcomes per family (the issue's table)::
 
 from __future__ import annotations
 
+import itertools
 import os
 import signal
 import tempfile
@@ -78,7 +79,9 @@ def run_case(case: Case, folder: Path) -> Outcome:
             mock.patch.object(typer.testing, "_get_command", _cached_command),
         ):
             result = runner.invoke(app, args)
-        output, exception, code = result.output, result.exception, result.exit_code
+            output, exception, code = result.output, result.exception, result.exit_code
+            if code == 1 and _api_comparable(args):
+                output, exception, code = _through_the_api(args, output, exception, code)
     except Hang:
         output, exception, code = "", Hang(), -1
     finally:
@@ -87,6 +90,37 @@ def run_case(case: Case, folder: Path) -> Outcome:
         os.chdir(cwd)
     seconds, cpu = time.perf_counter() - started, time.process_time() - cpu
     return Outcome(case, _verdict(case, output, exception, code), seconds, cpu, output)
+
+
+def _api_comparable(args: list[str]) -> bool:
+    """A ``synth run`` whose options all have an API equivalent."""
+    return args[0] == "run" and not {"--planner", "--workers"} & set(args)
+
+
+def _through_the_api(
+    args: list[str], output: str, exception: BaseException | None, code: int
+) -> tuple[str, BaseException | None, int]:
+    """The same run through ``synthesize()``: it must raise the SynthError the CLI printed."""
+    from synth.exceptions import SynthError
+    from synth.library import load_library
+    from synth.synthesis import synthesize
+    from synth.task import Task
+
+    options = dict(itertools.pairwise(args[1:]))
+    task_file = args[1] if len(args) > 1 and not args[1].startswith("-") else None
+    try:
+        task = Task.load(task_file) if task_file else Task.default()
+        library = load_library(options.get("--library"))
+        synthesize(task, library, workers=1, out=options.get("--out", "results"))
+    except SynthError as e:
+        if f"error: {e}" not in output:
+            return f"{output}API said otherwise: {e}\n", exception, 3
+        return output, exception, code
+    except RunStarted:
+        return output + "the API started the run\n", RunStarted(), code
+    except Exception as e:  # the API must raise SynthError only
+        return output + f"Traceback (API): {type(e).__name__}: {e}\n", e, code
+    return output + "the API accepted it\n", RunStarted(), code
 
 
 def _verdict(case: Case, output: str, exception: BaseException | None, code: int) -> str:

@@ -1,7 +1,8 @@
 """The hostile-input corpus: every case is refused with one line, quickly, and starts no run.
 
 About 1,250 seeded cases (tasks, module libraries, CLI calls, damaged results folders) go
-through the CLI in-process with the funnel replaced by a tripwire (``RunStarted``); the
+through the CLI in-process (and each `synth run` also through `synthesize()`, which must
+raise the same error) with the funnel replaced by a tripwire (``RunStarted``); the
 assertions are those of ``runner._verdict``: exit code 1 (click's usage errors: 2), exactly one
 ``error:`` line naming the file and the field, no traceback, no run, each case well under 5 s
 of CPU.
