@@ -13,6 +13,7 @@ import typer
 from typer.core import TyperGroup
 
 from synth.exceptions import SynthError
+from synth.limits import MAX_DOF, MAX_EXPORT
 
 if TYPE_CHECKING:
     from synth.composition import Enumeration
@@ -27,6 +28,10 @@ class _Commands(TyperGroup):
             return super().invoke(ctx)
         except SynthError as e:
             typer.echo(f"error: {e}", err=True)
+            raise typer.Exit(1) from None
+        except OSError as e:  # a file the user named cannot be written or read
+            where = f"{e.filename}: " if e.filename else ""
+            typer.echo(f"error: {where}{e.strerror or e}", err=True)
             raise typer.Exit(1) from None
 
 
@@ -48,8 +53,8 @@ LibraryOption = Annotated[
         show_default=False,
     ),
 ]
-MinDof = Annotated[int, typer.Option("--min-dof", min=1, help="Smallest DOF.")]
-MaxDof = Annotated[int, typer.Option("--max-dof", min=1, help="Largest DOF.")]
+MinDof = Annotated[int, typer.Option("--min-dof", min=1, max=MAX_DOF, help="Smallest DOF.")]
+MaxDof = Annotated[int, typer.Option("--max-dof", min=1, max=MAX_DOF, help="Largest DOF.")]
 
 
 def _library(path: Path | None) -> ModuleLibrary:
@@ -140,6 +145,7 @@ def export(
     """Write compositions as URDF (or MJCF) files."""
     from synth.assembly import assemble_urdf
     from synth.exceptions import CompositionError
+    from synth.folder import write_file
 
     if format not in ("urdf", "mjcf"):
         raise CompositionError(f"--format {format!r}: valid formats are urdf and mjcf")
@@ -158,13 +164,18 @@ def export(
             raise CompositionError(
                 f"--indices {indices!r}: give K1:K2 with whole numbers, e.g. 1:100"
             ) from None
+        if not 1 <= first <= last <= enumeration.size or last - first >= MAX_EXPORT:
+            raise CompositionError(
+                f"--indices {indices!r}: give 1 <= K1 <= K2 <= {enumeration.size} (N for "
+                f"DOF {min_dof} to {max_dof}), at most {MAX_EXPORT} at once"
+            )
         chosen += [enumeration.at(k) for k in range(first, last + 1)]
     if not chosen:
         raise CompositionError("nothing to export: give composition names or --indices K1:K2")
     if output is not None:
         if len(chosen) != 1 or directory is not None:
             raise CompositionError("-o/--output writes one composition; use --dir for several")
-        output.write_text(writer(chosen[0]), encoding="utf-8")
+        write_file(output, writer(chosen[0]))
         typer.echo(f"wrote {output}")
         return
     if directory is None:
@@ -173,9 +184,7 @@ def export(
         )
     directory.mkdir(parents=True, exist_ok=True)
     for composition in chosen:
-        (directory / f"{composition.name}{suffix}").write_text(
-            writer(composition), encoding="utf-8"
-        )
+        write_file(directory / f"{composition.name}{suffix}", writer(composition))
     typer.echo(f"wrote {len(chosen)} {format.upper()} file(s) to {directory}")
 
 
@@ -197,10 +206,11 @@ def task(
     ] = None,
 ) -> None:
     """Check and show a task file, or write the built-in one out."""
+    from synth.folder import write_file
     from synth.task import Task, default_task_text
 
     if write is not None:
-        write.write_text(default_task_text(), encoding="utf-8")
+        write_file(write, default_task_text())
         typer.echo(f"wrote {write}")
         return
     t = Task.load(file) if file else Task.default()
@@ -236,9 +246,9 @@ def run(
             show_default=False,
         ),
     ] = None,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Results folder to write.")] = Path(
-        "results"
-    ),
+    out: Annotated[  # a str: Path('') would silently become the current folder
+        str, typer.Option("--out", "-o", help="Results folder to write.")
+    ] = "results",
     planner: Annotated[
         str | None,
         typer.Option(
@@ -304,9 +314,20 @@ def explain(
 def check(
     results: Annotated[Path, typer.Argument(help="Results folder of 'synth run'.")],
 ) -> None:
-    """Re-check every survivor independently: yourdfpy FK of its URDF, limits, torques."""
+    """Re-check every survivor independently: yourdfpy FK of its URDF, limits, torques.
+
+    First the folder is compared with what the run wrote (store, hashes, samples, limits);
+    any difference is listed and the re-check does not run on tampered data.
+    """
+    from synth.integrity import verify_results
     from synth.recheck import recheck_results
 
+    tampered = verify_results(results)
+    for problem in tampered:
+        typer.echo(f"tampered: {results}/{problem}")
+    if tampered:
+        typer.echo(f"{len(tampered)} difference(s) from what 'synth run' wrote", err=True)
+        raise typer.Exit(1)
     reports = recheck_results(results)
     failed = [r for r in reports if not r.ok]
     for r in reports:
