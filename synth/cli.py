@@ -229,6 +229,16 @@ def run(
         ),
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")] = False,
+    best: Annotated[
+        int | None,
+        typer.Option(
+            "--best",
+            min=1,
+            help="Find the K best by the task's objective, provably, deciding compositions "
+            "in ascending order of its module terms instead of all of them.",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run the synthesis funnel over every composition and write a results folder."""
     from dataclasses import replace
@@ -248,12 +258,13 @@ def run(
         t = replace(t, planner=replace(t.planner, method=planner))  # type: ignore[arg-type]
     lib = _library(library)
     with StageBars(enabled=not quiet) as bars:
-        result = synthesize(t, lib, workers=workers, out=out, progress=bars.update)
+        result = synthesize(t, lib, workers=workers, out=out, progress=bars.update, best=best)
     typer.echo(
         f"task {t.name!r}, library {lib.name!r}: {result.total} compositions, "
         f"{result.workers} worker(s)"
     )
-    typer.echo(table_ii(result.stages, result.total, paper=t.is_default()))
+    typer.echo(table_ii(result.stages, result.total, paper=t.is_default() and best is None))
+    _echo_ranking(result, best)
     from synth.report import planner_comparison
 
     comparison = planner_comparison(result)
@@ -317,6 +328,41 @@ def plot(
     else:
         plot_paths(results, name, output)
     typer.echo(f"wrote {output}")
+
+
+def _echo_ranking(result: Any, best: int | None) -> None:
+    """The top of a run's ranking (5, or the K of --best) and, for --best, its proof."""
+    from synth.ranking import ranking_table
+
+    objective = result.task.objective
+    top = result.ranked(limit=best or 5)
+    if result.search is not None:
+        typer.echo(result.search.describe())
+    if top:
+        typer.echo(f"top {len(top)} by {objective.text()}:")
+        typer.echo(ranking_table(top, objective, result.library.currency))
+
+
+@app.command("rank")
+def rank_command(
+    results: Annotated[Path, typer.Argument(help="Results folder of 'synth run'.")],
+    by: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--by",
+            help="A cost term to rank by; repeat for a lexicographic order "
+            "(default: the run's objective).",
+            show_default=False,
+        ),
+    ] = None,
+    limit: Annotated[int, typer.Option(min=0, help="Most compositions to show (0: all).")] = 20,
+) -> None:
+    """Rank a run's survivors by cost terms, from its record store (nothing is rerun)."""
+    from synth.ranking import rank_results, ranking_table
+
+    objective, ranked, currency = rank_results(results, by or (), limit or None)
+    typer.echo(f"{len(ranked)} survivor(s) by {objective.text()}:")
+    typer.echo(ranking_table(ranked, objective, currency))
 
 
 def main() -> None:

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from synth.composition import Enumeration
+from synth.cost_terms import survivor_terms
 from synth.library import ModuleLibrary
 from synth.path import JointPath
 from synth.results import Record
@@ -116,7 +117,7 @@ class Worker:
         self.context = Context()
 
     def _candidates(self, unit: Unit) -> list[Candidate]:
-        if unit.stage == 0:
+        if unit.stage == 0 and not unit.candidates:
             first = unit.block * self.block_size + 1
             last = min(len(self.enumeration), first + self.block_size - 1)
             return [Candidate(self.enumeration.at(k)) for k in range(first, last + 1)]
@@ -144,11 +145,18 @@ class Worker:
             if v.passed:
                 outcome.passed.append(Portable.of(v.candidate))
                 if final:
-                    outcome.records.append(record_of(v, stage.name, True))
+                    outcome.records.append(record_of(self._with_terms(v), stage.name, True))
             else:
                 outcome.records.append(record_of(v, stage.name, False))
         self.context.forget([r.name for r in outcome.records if not r.passed])
         return outcome
+
+    def _with_terms(self, verdict: Verdict) -> Verdict:
+        """A survivor's verdict with its cost terms under ``data["terms"]``."""
+        c = verdict.candidate
+        robot = self.context.robot(c.composition)
+        terms = survivor_terms(robot, self.task, c.path, c.data)
+        return Verdict(verdict.passed, verdict.reason, c.but(data={"terms": terms}))
 
 
 def block_count(enumeration_size: int, block_size: int = BLOCK_SIZE) -> int:
@@ -169,7 +177,7 @@ class Scheduler:
         workers: int,
     ):
         self.queues: list[deque[Unit]] = [deque() for _ in range(workers)]
-        if position == 0:
+        if position == 0 and not pool:
             for b in range(blocks):
                 self.queues[b % workers].append(Unit(0, b))
         elif stage.batched:

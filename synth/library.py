@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tomllib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,6 +13,8 @@ from synth.module import KINDS, Kind, ModuleSpec, parse_module, sort_modules
 
 DEFAULT_LIBRARY = "paper"
 """The shipped library: the seed paper's Table I modules."""
+SETTINGS = "library.toml"
+"""Optional file of a library folder: ``currency = "EUR"``, the unit of the modules' prices."""
 
 
 def shipped_libraries_root() -> Path:
@@ -38,11 +41,13 @@ class ModuleLibrary:
         name: The library's name (its folder's name).
         path: The folder it was loaded from.
         modules: Module name -> spec, in library order.
+        currency: The unit of the modules' prices (``library.toml``), empty when not given.
     """
 
     name: str
     path: Path
     modules: Mapping[str, ModuleSpec] = field(repr=False)
+    currency: str = ""
 
     def __post_init__(self) -> None:
         ordered = {m.name: m for m in sort_modules(self.modules.values())}
@@ -80,7 +85,8 @@ class ModuleLibrary:
                     f"{modules[spec.name].path}; module names must be unique"
                 )
             modules[spec.name] = spec
-        return cls(name=folder.resolve().name, path=folder, modules=modules)
+        currency = _currency(folder / SETTINGS)
+        return cls(name=folder.resolve().name, path=folder, modules=modules, currency=currency)
 
     def __getitem__(self, name: str) -> ModuleSpec:
         try:
@@ -118,6 +124,23 @@ class ModuleLibrary:
     @property
     def end_effectors(self) -> tuple[ModuleSpec, ...]:
         return self.of_kind("end_effector")
+
+
+def _currency(path: Path) -> str:
+    """The ``currency`` of a library's ``library.toml`` ("" when there is no such file)."""
+    if not path.exists():
+        return ""
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError) as e:
+        raise LibraryError(f"{path}: cannot read it as TOML ({e})") from e
+    for key in data:
+        if key != "currency":
+            raise LibraryError(f"{path}: {key}: unknown key; valid keys: currency")
+    currency = data.get("currency", "")
+    if not isinstance(currency, str):
+        raise LibraryError(f'{path}: currency: must be a string such as "EUR", got {currency!r}')
+    return currency
 
 
 def load_library(path: Path | str | None = None) -> ModuleLibrary:

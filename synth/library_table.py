@@ -16,12 +16,13 @@ HEADER = [
     "max tau/force",
     "limits",
     "mass [kg]",
+    "price",
 ]
 
 
 def module_row(spec: ModuleSpec) -> list[str]:
     """One row: name, kind, length (q = 0), reach length (eq. 3's term), diameter, joint type,
-    effort, limits, mass."""
+    effort, limits, mass, price."""
     joint = spec.joint
     if joint is None:
         kinematics = ["-", "-", "-"]
@@ -41,19 +42,26 @@ def module_row(spec: ModuleSpec) -> list[str]:
         f"{2 * spec.radius:.4g}",
         *kinematics,
         f"{spec.mass:.4g}",
+        "-" if spec.price is None else f"{spec.price:g}",
     ]
+
+
+def header(library: ModuleLibrary) -> list[str]:
+    """The table's header, the price column in the library's currency."""
+    unit = f"price [{library.currency}]" if library.currency else "price"
+    return [*HEADER[:-1], unit]
 
 
 def module_table(library: ModuleLibrary) -> str:
     """Plain-text table of the library's modules."""
     title = f"library {library.name!r} ({library.path}), {len(library)} modules"
-    return title + "\n" + format_table(HEADER, [module_row(m) for m in library])
+    return title + "\n" + format_table(header(library), [module_row(m) for m in library])
 
 
 def module_table_markdown(library: ModuleLibrary) -> str:
     """Markdown table of the library's modules, with each module's description."""
-    header = [*HEADER, "description"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    names = [*header(library), "description"]
+    lines = ["| " + " | ".join(names) + " |", "|" + "---|" * len(names)]
     for spec in library:
         lines.append("| " + " | ".join([*module_row(spec), spec.description]) + " |")
     return "\n".join(lines)

@@ -115,6 +115,8 @@ class ModuleSpec:
         T_joint_out: 4x4 pose of the out frame in the joint's child frame, or in the in frame
             when there is no joint.
         template: The fragment's URDF elements with ``${prefix}`` placeholders.
+        price: The module's price (the ``price`` attribute of ``<module>``, in the library's
+            currency), or None when the file gives none.
 
     Specs compare by identity: a library holds one spec per module.
     """
@@ -132,6 +134,7 @@ class ModuleSpec:
     T_in_joint: np.ndarray = field(repr=False)
     T_joint_out: np.ndarray = field(repr=False)
     template: str = field(repr=False)
+    price: float | None = None
 
     @property
     def dof(self) -> int:
@@ -303,6 +306,7 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
         raise reader.fail(f"unknown kind {kind!r}; valid kinds: {', '.join(KINDS)}", root)
     in_link = reader.attr(root, "in")
     out_link = reader.attr(root, "out")
+    price = None if root.get("price") is None else reader.number(root, "price", minimum=0.0)
 
     links: dict[str, etree._Element] = {}
     joints: dict[str, etree._Element] = {}
@@ -493,6 +497,7 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
         T_in_joint=T_in_joint,
         T_joint_out=T_joint_out,
         template=template,
+        price=price,
     )
 
 

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from synth.exceptions import ResultsError
+from synth.ranking_store import terms_table_sql, write_terms
 
 FORMAT = 1
 SUMMARY = "summary.json"
@@ -112,6 +113,7 @@ class RecordStore:
             CREATE INDEX IF NOT EXISTS compositions_stage ON compositions(stage, passed);
             """
         )
+        self.connection.execute(terms_table_sql())
 
     def write(self, records: Sequence[Record]) -> None:
         """Insert or replace records and commit."""
@@ -130,6 +132,7 @@ class RecordStore:
                 for r in records
             ],
         )
+        write_terms(self.connection, records)
         self.connection.commit()
 
     def close(self) -> None:

@@ -8,13 +8,14 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from synth._version import __version__
 from synth.assembly import assemble_urdf
 from synth.composition import Enumeration
+from synth.costs import Objective, Ranked, rank
 from synth.executor import (
     BLOCK_SIZE,
     Executor,
@@ -41,6 +42,9 @@ from synth.results import (
 from synth.stages import KinematicsStage, PathStage, ReachStage, Stage, StaticStage
 from synth.stages.obstacles import ObstaclesStage
 from synth.task import Task
+
+if TYPE_CHECKING:
+    from synth.best import SearchReport
 
 Progress = Callable[[str, int, int], None]
 """progress(stage name, compositions done, compositions entering the stage)."""
@@ -72,6 +76,7 @@ class SynthesisResult:
         workers: Worker processes used.
         interrupted: True when the run stopped early (Ctrl-C); finished work is kept.
         out: The results folder, when one was written.
+        search: What a best-K search (``best=K``) decided, or None for the whole funnel.
     """
 
     task: Task
@@ -82,6 +87,7 @@ class SynthesisResult:
     workers: int
     interrupted: bool = False
     out: Path | None = None
+    search: SearchReport | None = None
 
     @property
     def survivors(self) -> tuple[Record, ...]:
@@ -91,6 +97,14 @@ class SynthesisResult:
     @property
     def survivor_names(self) -> list[str]:
         return [r.name for r in self.survivors]
+
+    def ranked(self, objective: Objective | None = None, limit: int | None = None) -> list[Ranked]:
+        """The survivors best first by ``objective`` (the task's when None), ties by index."""
+        return rank(
+            ((r.index, r.name, r.data.get("terms", {})) for r in self.survivors),
+            objective or self.task.objective,
+            limit,
+        )
 
     def record(self, name: str) -> Record:
         """The record of a composition by name."""
@@ -109,6 +123,7 @@ class SynthesisResult:
                 "name": self.library.name,
                 "path": str(self.library.path),
                 "modules": list(self.library.modules),
+                "currency": self.library.currency,
             },
             "total": self.total,
             "stages": [
@@ -122,6 +137,9 @@ class SynthesisResult:
                 for s in self.stages
             ],
             "survivors": self.survivor_names,
+            "objective": self.task.objective.as_dict(),
+            "ranking": [r.as_dict() for r in self.ranked()],
+            "search": self.search.as_dict() if self.search else None,
             "workers": self.workers,
             "cores": os.cpu_count(),
             "interrupted": self.interrupted,
@@ -145,6 +163,7 @@ def synthesize(
     progress: Progress | None = None,
     stages: Sequence[Stage] | None = None,
     block_size: int = BLOCK_SIZE,
+    best: int | None = None,
 ) -> SynthesisResult:
     """Run every composition of ``library`` through the funnel for ``task``.
 
@@ -156,6 +175,9 @@ def synthesize(
         progress: Called as blocks finish: progress(stage, done, entering).
         stages: The stages to run (``funnel_stages(task)`` when None).
         block_size: Compositions per block of work.
+        best: Find the ``best`` compositions by the task's objective, provably, deciding
+            compositions in ascending order of its module terms (:mod:`synth.best`), instead
+            of deciding every composition.
 
     Returns:
         The result; on Ctrl-C, the result of the stages that finished, marked interrupted.
@@ -167,6 +189,10 @@ def synthesize(
     blocks = block_count(total, block_size)
     workers = max(1, min(workers or default_workers(), blocks))
     folder = Path(out) if out is not None else None
+    if best is not None:
+        from synth.best import synthesize_best
+
+        return synthesize_best(task, library, stages, workers, folder, best, block_size, progress)
     store = _open_store(folder) if folder else None
     records: dict[int, Record] = {}
     summaries: list[StageSummary] = []

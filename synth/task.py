@@ -18,6 +18,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from synth.costs import DEFAULT_OBJECTIVE, Objective, parse_objective
 from synth.exceptions import TaskError
 from synth.ik import IKSettings, Target
 from synth.transforms import rpy_matrix, transform
@@ -101,6 +102,7 @@ class Task:
         planner: Obstacle stage settings.
         seed: Seed of every random choice (IK seeds, RRT samples).
         source: Where the task came from (a path, or ``<built-in>``).
+        objective: How survivors are ranked (``[objective]``, :mod:`synth.costs`).
     """
 
     name: str
@@ -120,6 +122,7 @@ class Task:
     planner: PlannerSettings
     seed: int
     source: str = field(default="<task>", compare=False)
+    objective: Objective = DEFAULT_OBJECTIVE
 
     # ---------------------------------------------------------------- frames
 
@@ -231,6 +234,7 @@ _TOP = {
     "dof",
     "ik",
     "planner",
+    "objective",
 }
 
 
@@ -484,4 +488,9 @@ class _Parser:
             planner=planner,
             seed=seed,
             source=self.source,
+            objective=(
+                parse_objective(top["objective"], self.source)
+                if "objective" in top
+                else DEFAULT_OBJECTIVE
+            ),
         )

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- synth module B (seed paper, Table I). Names carry ${prefix}, which assembly replaces. -->
-<module name="B" kind="base" in="in" out="out">
+<module name="B" kind="base" price="2500" in="in" out="out">
   <description>Fixed base: a 0.2 m column along z; its in frame is the robot's root.</description>
   <link name="${prefix}in">
     <visual>

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- synth module EE1 (seed paper, Table I). Names carry ${prefix}, which assembly replaces. -->
-<module name="EE1" kind="end_effector" in="in" out="out">
+<module name="EE1" kind="end_effector" price="1500" in="in" out="out">
   <description>Revolute end effector, 0.2 m: turns about z; the TCP is its distal end; 75 N m, [-pi, pi].</description>
   <link name="${prefix}in"/>
   <joint name="${prefix}joint" type="revolute">

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- synth module EE2 (seed paper, Table I). Names carry ${prefix}, which assembly replaces. -->
-<module name="EE2" kind="end_effector" in="in" out="out">
+<module name="EE2" kind="end_effector" price="1200" in="in" out="out">
   <description>Prismatic end effector, 0.2 m housing: slides the TCP along z by q; 70 N, [0, 0.1] m.</description>
   <link name="${prefix}in">
     <visual>

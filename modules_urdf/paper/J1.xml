@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- synth module J1 (seed paper, Table I). Names carry ${prefix}, which assembly replaces. -->
-<module name="J1" kind="joint" in="in" out="out">
+<module name="J1" kind="joint" price="3200" in="in" out="out">
   <description>Revolute joint, 0.25 m: turns the out frame about the in frame's z axis; 80 N m, [-pi, pi].</description>
   <link name="${prefix}in"/>
   <joint name="${prefix}joint" type="revolute">

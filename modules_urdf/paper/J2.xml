@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- synth module J2 (seed paper, Table I). Names carry ${prefix}, which assembly replaces. -->
-<module name="J2" kind="joint" in="in" out="out">
+<module name="J2" kind="joint" price="2600" in="in" out="out">
   <description>Prismatic joint, 0.25 m housing: slides the out frame along z by q; 75 N, [0, 0.2] m.</description>
   <link name="${prefix}in">
     <visual>

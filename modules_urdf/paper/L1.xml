@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- synth module L1 (seed paper, Table I). Names carry ${prefix}, which assembly replaces. -->
-<module name="L1" kind="link" in="in" out="out">
+<module name="L1" kind="link" price="450" in="in" out="out">
   <description>Link, 0.75 m along the in frame's y axis; the out frame's z axis points along it (alpha of 90 deg).</description>
   <link name="${prefix}in">
     <visual>

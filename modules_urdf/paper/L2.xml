@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- synth module L2 (seed paper, Table I). Names carry ${prefix}, which assembly replaces. -->
-<module name="L2" kind="link" in="in" out="out">
+<module name="L2" kind="link" price="300" in="in" out="out">
   <description>Link, 0.75 m straight along z (alpha = 0).</description>
   <link name="${prefix}in">
     <visual>

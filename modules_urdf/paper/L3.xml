@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- synth module L3 (seed paper, Table I). Names carry ${prefix}, which assembly replaces. -->
-<module name="L3" kind="link" in="in" out="out">
+<module name="L3" kind="link" price="500" in="in" out="out">
   <description>Link, 0.75 m along z, then the out frame twists 90 deg about x (alpha = 90 deg).</description>
   <link name="${prefix}in">
     <visual>
