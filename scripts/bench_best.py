@@ -21,8 +21,12 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from synth.costs import Objective
+import numpy as np
+
+from synth.costs import TERMS, Objective
 from synth.library import load_library
+from synth.ranking_store import rank_store
+from synth.results import Record, RecordStore
 from synth.synthesis import synthesize
 from synth.task import Task
 
@@ -83,6 +87,34 @@ def bench(max_dof: int, ks: list[int], workers: int, scratch: Path) -> list[dict
     return rows
 
 
+def bench_rank_store(n: int, scratch: Path) -> dict[str, float]:
+    """Rank n synthetic survivors from a record store: read the terms table and sort, for
+    the top 20 (what ``synth rank`` shows) and for all (``summary.json``); wall and CPU time
+    (the CPU time of this process does not grow with the machine's load)."""
+    rng = np.random.default_rng(0)
+    store = RecordStore(scratch / "synthetic.sqlite")
+    names = list(TERMS)
+    for first in range(1, n + 1, 10_000):
+        batch = []
+        for k in range(first, min(n, first + 9_999) + 1):
+            terms = dict(zip(names, rng.uniform(0, 10, len(names)).round(3).tolist(), strict=True))
+            terms["price"] = float(rng.integers(15_000, 30_000) // 50 * 50)
+            data = {"terms": terms, "path_waypoints": rng.uniform(-3, 3, (2, 6)).tolist()}
+            batch.append(Record(k, f"c{k}", 6, "obstacles", True, "", data))
+        store.write(batch)
+    store.close()
+    out: dict[str, float] = {"survivors": n}
+    for label, limit in (("top20", 20), ("all", None)):
+        wall, cpu = time.perf_counter(), time.process_time()
+        ranked = rank_store(
+            scratch / "synthetic.sqlite", Objective.by("price", "path_length"), limit
+        )
+        out[f"{label}_wall_seconds"] = round(time.perf_counter() - wall, 3)
+        out[f"{label}_cpu_seconds"] = round(time.process_time() - cpu, 3)
+        assert len(ranked) == (limit or n)
+    return out
+
+
 def table(rows: list[dict[str, Any]]) -> str:
     header = (
         "| DOF | N | objective | K | best-K [s] | decided | needed | exhaustive [s] | "
@@ -101,14 +133,20 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--dofs", type=int, nargs="+", default=[6, 7])
+    parser.add_argument("--dofs", type=int, nargs="*", default=[6, 7])
     parser.add_argument("--k", type=int, nargs="+", default=[1, 10])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument(
+        "--rank-store", type=int, default=0, help="Also rank N synthetic survivors from a store."
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench_best_") as scratch:
+        if args.rank_store:
+            print(json.dumps(bench_rank_store(args.rank_store, Path(scratch))))
         rows = [r for d in args.dofs for r in bench(d, args.k, args.workers, Path(scratch))]
-    print(table(rows))
+    if rows:
+        print(table(rows))
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1), encoding="utf-8")
     return 0 if all(r["equal"] and r["proven"] for r in rows) else 1

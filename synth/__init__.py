@@ -2,8 +2,10 @@
 
 from synth._version import __version__
 from synth.assembly import assemble_urdf
+from synth.best import SearchReport
 from synth.collision import CollisionModel, Contact, Obstacle
 from synth.composition import Composition, Enumeration, count_compositions, parse_composition
+from synth.costs import Objective, Ranked, Term
 from synth.exceptions import (
     CompositionError,
     LibraryError,
@@ -19,6 +21,7 @@ from synth.ik import IKSettings, Target
 from synth.library import ModuleLibrary, load_library
 from synth.module import JointSpec, ModuleSpec, parse_module
 from synth.path import JointPath
+from synth.ranking import rank_results
 from synth.recheck import RecheckReport, recheck_results
 from synth.results import Record, StageSummary, read_records, read_summary
 from synth.robot import Robot
@@ -40,12 +43,15 @@ __all__ = [
     "ModuleError",
     "ModuleLibrary",
     "ModuleSpec",
+    "Objective",
     "Obstacle",
     "PlannerSettings",
+    "Ranked",
     "RecheckReport",
     "Record",
     "ResultsError",
     "Robot",
+    "SearchReport",
     "Sphere",
     "StageSummary",
     "SynthError",
@@ -53,6 +59,7 @@ __all__ = [
     "Target",
     "Task",
     "TaskError",
+    "Term",
     "VerificationError",
     "Waypoint",
     "__version__",
@@ -62,6 +69,7 @@ __all__ = [
     "load_library",
     "parse_composition",
     "parse_module",
+    "rank_results",
     "read_records",
     "read_summary",
     "recheck_results",

@@ -26,6 +26,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import numpy as np
+
 from synth.exceptions import TaskError
 from synth.module import ModuleSpec
 
@@ -335,27 +337,82 @@ class Ranked:
         return {"name": self.name, "index": self.index, "rank": self.rank, **self.terms}
 
 
+@dataclass(frozen=True, eq=False)
+class TermTable:
+    """Term values of many compositions, in columns (the layout of the store's terms table).
+
+    Attributes:
+        index: (n,) enumeration indices.
+        names: (n,) composition names.
+        values: (n, len(TERMS)) term values in :data:`TERMS` order, NaN where unknown.
+    """
+
+    index: np.ndarray
+    names: Sequence[str]
+    values: np.ndarray
+
+    @classmethod
+    def of(cls, entries: Iterable[tuple[int, str, Mapping[str, float | None]]]) -> TermTable:
+        """The table of (index, name, terms) entries."""
+        rows = list(entries)
+        values = np.array([[t.get(n) for n in TERMS] for _, _, t in rows], dtype=float)
+        return cls(
+            np.array([i for i, _, _ in rows], dtype=np.int64),
+            [name for _, name, _ in rows],
+            values.reshape(len(rows), len(TERMS)),
+        )
+
+    def costs(self, key: Key) -> np.ndarray:
+        """The key's cost per composition, (n,): the arithmetic of :meth:`Key.cost`, in
+        columns (a missing term makes it +inf)."""
+        total = np.zeros(len(self.index))
+        for term, weight in key.weights:
+            value = self.values[:, _COLUMN[term]]
+            cost = value if TERMS[term].sense == "min" else -value
+            total = total + weight * np.where(np.isfinite(value), cost, np.inf)
+        return total
+
+    def terms(self, row: int) -> dict[str, float | None]:
+        return {
+            name: (None if math.isnan(v) else float(v))
+            for name, v in zip(TERMS, self.values[row].tolist(), strict=True)
+        }
+
+
+_COLUMN = {name: i for i, name in enumerate(TERMS)}
+
+
 def rank(
-    entries: Iterable[tuple[int, str, Mapping[str, float | None]]],
+    entries: Iterable[tuple[int, str, Mapping[str, float | None]]] | TermTable,
     objective: Objective,
     limit: int | None = None,
 ) -> list[Ranked]:
-    """(index, name, terms) entries best first by the objective, ties by index.
+    """Compositions best first by the objective, ties by index.
 
     Args:
-        entries: The feasible compositions and their term values.
+        entries: The feasible compositions: (index, name, terms) entries, or a
+            :class:`TermTable`.
         objective: The objective.
         limit: Keep only the best ``limit`` (all when None).
     """
-    keyed = [
-        (objective.rank_key(terms, index), index, name, terms) for index, name, terms in entries
-    ]
-    keyed.sort(key=lambda item: item[0])
+    table = entries if isinstance(entries, TermTable) else TermTable.of(entries)
+    columns = [table.costs(key) for key in objective.keys]
+    order = np.lexsort((table.index, *reversed(columns)))  # the last key is the primary one
     if limit is not None:
-        keyed = keyed[:limit]
+        order = order[:limit]
+    names = tuple(TERMS)
+    values = table.values[order].tolist()
+    keys = np.stack(columns, axis=1)[order].tolist() if columns else [[]] * len(order)
+    indices = table.index[order].tolist()
     return [
-        Ranked(i + 1, index, name, terms, tuple(float(c) for c in key[:-1]))
-        for i, (key, index, name, terms) in enumerate(keyed)
+        Ranked(
+            position + 1,
+            indices[position],
+            table.names[row],
+            {n: (v if v == v else None) for n, v in zip(names, values[position], strict=True)},
+            tuple(keys[position]),
+        )
+        for position, row in enumerate(order.tolist())
     ]
 
 

@@ -6,9 +6,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from synth.costs import TERMS, Key, Objective, Ranked, rank
+from synth.costs import TERMS, Key, Objective, Ranked
 from synth.exceptions import ResultsError
-from synth.ranking_store import read_terms
+from synth.ranking_store import rank_store
 from synth.report import format_table
 from synth.results import read_summary
 
@@ -64,7 +64,7 @@ def rank_results(
         objective = objective_from_dict(summary["objective"], str(folder / "summary.json"))
     else:
         raise ResultsError(f"{folder}: the run records no objective; give --by TERM")
-    ranked = rank(read_terms(folder), objective, limit)
+    ranked = rank_store(folder, objective, limit)
     return objective, ranked, str(summary.get("library", {}).get("currency", ""))
 
 

@@ -12,7 +12,9 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
-from synth.costs import TERMS
+import numpy as np
+
+from synth.costs import TERMS, Objective, Ranked, TermTable, rank
 from synth.exceptions import ResultsError
 
 TABLE = "terms"
@@ -48,29 +50,70 @@ def write_terms(connection: sqlite3.Connection, records: Iterable[_HasTerms]) ->
         connection.executemany(f"INSERT OR REPLACE INTO {TABLE} VALUES ({marks})", rows)
 
 
-def read_terms(path: Path) -> list[tuple[int, str, dict[str, float | None]]]:
-    """(index, name, terms) of every survivor in a results folder's store (or a store file),
-    in index order."""
+def _connect(path: Path) -> sqlite3.Connection:
     from synth.results import DATABASE
 
     db = path / DATABASE if path.is_dir() else path
     if not db.exists():
         raise ResultsError(f"{db}: no record store; is {path} a synth results folder?")
     connection = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    known = connection.execute(
+        "SELECT name FROM sqlite_master WHERE type = 'table' AND name = ?", (TABLE,)
+    ).fetchone()
+    if known is None:
+        connection.close()
+        raise ResultsError(
+            f"{db}: the store has no cost terms (written by an older synth); run it again"
+        )
+    return connection
+
+
+def _table(rows: list[tuple[Any, ...]]) -> TermTable:
+    values = np.array([row[2:] for row in rows], dtype=float).reshape(len(rows), len(TERMS))
+    return TermTable(
+        np.array([row[0] for row in rows], dtype=np.int64), [row[1] for row in rows], values
+    )
+
+
+_ALL = ", ".join(f'"{t}"' for t in TERMS)
+
+
+def read_terms(path: Path) -> TermTable:
+    """The terms of every survivor in a results folder's store (or a store file), in index
+    order."""
+    connection = _connect(path)
     try:
-        known = connection.execute(
-            "SELECT name FROM sqlite_master WHERE type = 'table' AND name = ?", (TABLE,)
-        ).fetchone()
-        if known is None:
-            raise ResultsError(
-                f"{db}: the store has no cost terms (written by an older synth); run it again"
-            )
-        names = tuple(TERMS)
-        columns = ", ".join(f'"{t}"' for t in names)
-        query = f"SELECT idx, name, {columns} FROM {TABLE} ORDER BY idx"
-        return [
-            (row[0], row[1], dict(zip(names, row[2:], strict=True)))
-            for row in connection.execute(query)
-        ]
+        rows = connection.execute(f"SELECT idx, name, {_ALL} FROM {TABLE} ORDER BY idx").fetchall()
     finally:
         connection.close()
+    return _table(rows)
+
+
+def rank_store(path: Path, objective: Objective, limit: int | None = None) -> list[Ranked]:
+    """The survivors of a store best first by ``objective`` (ties by index), as
+    :func:`~synth.costs.rank` of :func:`read_terms`, but with a ``limit`` only the
+    objective's columns are read for all survivors, and whole rows only for the best."""
+    if limit is None:
+        return rank(read_terms(path), objective)
+    connection = _connect(path)
+    try:
+        used = objective.terms
+        columns = ", ".join(f'"{t}"' for t in used)
+        rows = connection.execute(f"SELECT idx, {columns} FROM {TABLE}").fetchall()
+        values = np.full((len(rows), len(TERMS)), np.nan)
+        if rows:
+            values[:, [list(TERMS).index(t) for t in used]] = np.array(
+                [row[1:] for row in rows], dtype=float
+            )
+        index = np.array([row[0] for row in rows], dtype=np.int64)
+        partial = TermTable(index, [""] * len(rows), values)
+        best = [r.index for r in rank(partial, objective, limit)]
+        if not best:
+            return []
+        marks = ", ".join("?" * len(best))
+        chosen = connection.execute(
+            f"SELECT idx, name, {_ALL} FROM {TABLE} WHERE idx IN ({marks})", best
+        ).fetchall()
+    finally:
+        connection.close()
+    return rank(_table(chosen), objective)

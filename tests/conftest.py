@@ -11,3 +11,18 @@ from tests.utils import paper_library
 @pytest.fixture(scope="session")
 def library() -> ModuleLibrary:
     return paper_library()
+
+
+@pytest.fixture(scope="session")
+def ranked_run(tmp_path_factory: pytest.TempPathFactory, library: ModuleLibrary):
+    """The exhaustive funnel of a small task with ten survivors (the paper's library up to
+    4 DOF, 20 N, the proposed planner), with a results folder."""
+    from dataclasses import replace
+
+    from synth.synthesis import synthesize
+    from tests.utils import small_task
+
+    task = small_task(**{"force = [0.0, 0.0, -80.0]": "force = [0.0, 0.0, -20.0]"})
+    task = replace(task, planner=replace(task.planner, method="proposed"))
+    out = tmp_path_factory.mktemp("ranked") / "results"
+    return synthesize(task, library, workers=1, out=out)
