@@ -337,6 +337,7 @@ def _echo_ranking(result: Any, best: int | None) -> None:
     objective = result.task.objective
     top = result.ranked(limit=best or 5)
     if result.search is not None:
+        typer.echo("(the stage counts above are those of the decided compositions)")
         typer.echo(result.search.describe())
     if top:
         typer.echo(f"top {len(top)} by {objective.text()}:")
