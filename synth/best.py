@@ -291,9 +291,13 @@ def search_best(
     store: RecordStore | None = None,
     progress: Callable[[str, int, int], None] | None = None,
     source: str = "<task>",
+    records: dict[int, Record] | None = None,
 ) -> tuple[dict[int, Record], list[StageSummary], SearchReport]:
     """Decide compositions in search order, in batches through the stages, until the K best
     are proven (see the module docstring); baseline stages are not run.
+
+    Args:
+        records: Filled with the decided records as they come (kept on Ctrl-C).
 
     Returns:
         The decided records by index, the stage summaries (counts summed over the batches,
@@ -305,7 +309,7 @@ def search_best(
     plan = SearchPlan.of(objective, source)
     order = ModuleOrder(enumeration, objective, plan)
     funnel = [(p, s) for p, s in enumerate(stages) if not s.baseline]
-    records: dict[int, Record] = {}
+    records = {} if records is None else records
     entered = [0] * len(funnel)
     remaining = [0] * len(funnel)
     seconds = [0.0] * len(funnel)
@@ -439,6 +443,7 @@ def synthesize_best(
             store,
             progress,
             task.source,
+            records,
         )
     except KeyboardInterrupt:
         interrupted = True

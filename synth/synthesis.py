@@ -143,7 +143,7 @@ class SynthesisResult:
             "workers": self.workers,
             "cores": os.cpu_count(),
             "interrupted": self.interrupted,
-            "paper": paper_reference() if self.task.is_default() else None,
+            "paper": paper_reference() if self.task.is_default() and not self.search else None,
         }
 
 
