@@ -133,6 +133,9 @@ def test_run_end_to_end_on_a_small_library(tmp_path):
     summary = read_summary(out)
     assert summary["library"]["name"] == "lib"
     assert f"{len(summary['survivors'])} survivor(s)" in result.output
+    top = [r["name"] for r in summary["ranking"][:5]]
+    assert f"top {len(top)} by modules, then path_length, then index:" in result.output
+    assert [line.split()[2] for line in result.output.splitlines() if line[:2] == "1 "] == top[:1]
     assert summary["survivors"], "the small task should leave survivors"
     name = summary["survivors"][0]
 
