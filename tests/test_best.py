@@ -104,3 +104,32 @@ def test_best_k_beyond_the_survivors_decides_everything(
     assert best.search is not None and best.search.proven
     assert best.search.decided == ranked_run.total and best.search.found == 10
     assert [r.name for r in best.ranked()] == [r.name for r in ranked_run.ranked(task.objective)]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_order_with_random_prices(tmp_path, seed: int) -> None:
+    """Random integer prices (many ties, many orders of the slots' cheapest modules)."""
+    import numpy as np
+
+    from synth.library import load_library
+    from tests.utils import PAPER
+
+    rng = np.random.default_rng(seed)
+    folder = tmp_path / "lib"
+    folder.mkdir()
+    for path in PAPER.glob("*.xml"):
+        text = path.read_text()
+        price = int(rng.integers(0, 6))
+        (folder / path.name).write_text(
+            text.replace(
+                text[text.index(' price="') : text.index('"', text.index(' price="') + 8) + 1],
+                f' price="{price}"',
+            )
+        )
+    library = load_library(folder)
+    enumeration = Enumeration(library, 1, 4)
+    for objective in (Objective.by("price", "mass"), Objective.by("price", "energy")):
+        order = ModuleOrder(enumeration, objective, SearchPlan.of(objective))
+        lazy = [c.index for _, c in order.take(10_000)]
+        expected = sorted(enumeration, key=lambda c: brute_force_key(objective, c.modules, c.index))
+        assert lazy == [c.index for c in expected]
