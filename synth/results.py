@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from synth.exceptions import ResultsError
+from synth.ranking_store import terms_table_sql, write_terms
 
 FORMAT = 1
 SUMMARY = "summary.json"
@@ -115,6 +116,7 @@ class RecordStore:
             CREATE TABLE IF NOT EXISTS files (path TEXT PRIMARY KEY, sha256 TEXT NOT NULL);
             """
         )
+        self.connection.execute(terms_table_sql())
 
     def write_meta(self, meta: Mapping[str, Any]) -> None:
         """Store run facts (synth version, format, task and library hashes), JSON-encoded."""
@@ -146,6 +148,7 @@ class RecordStore:
                 for r in records
             ],
         )
+        write_terms(self.connection, records)
         self.connection.commit()
 
     def close(self) -> None:

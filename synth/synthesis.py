@@ -8,13 +8,14 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from synth._version import __version__
 from synth.assembly import assemble_urdf
 from synth.composition import Enumeration
+from synth.costs import Objective, Ranked, rank
 from synth.executor import (
     BLOCK_SIZE,
     Executor,
@@ -44,6 +45,9 @@ from synth.results import (
 from synth.stages import KinematicsStage, PathStage, ReachStage, Stage, StaticStage
 from synth.stages.obstacles import ObstaclesStage
 from synth.task import Task
+
+if TYPE_CHECKING:
+    from synth.best import SearchReport
 
 Progress = Callable[[str, int, int], None]
 """progress(stage name, compositions done, compositions entering the stage)."""
@@ -79,6 +83,7 @@ class SynthesisResult:
         workers: Worker processes used.
         interrupted: True when the run stopped early (Ctrl-C); finished work is kept.
         out: The results folder, when one was written.
+        search: What a best-K search (``best=K``) decided, or None for the whole funnel.
     """
 
     task: Task
@@ -89,6 +94,7 @@ class SynthesisResult:
     workers: int
     interrupted: bool = False
     out: Path | None = None
+    search: SearchReport | None = None
 
     @property
     def survivors(self) -> tuple[Record, ...]:
@@ -98,6 +104,14 @@ class SynthesisResult:
     @property
     def survivor_names(self) -> list[str]:
         return [r.name for r in self.survivors]
+
+    def ranked(self, objective: Objective | None = None, limit: int | None = None) -> list[Ranked]:
+        """The survivors best first by ``objective`` (the task's when None), ties by index."""
+        return rank(
+            ((r.index, r.name, r.data.get("terms", {})) for r in self.survivors),
+            objective or self.task.objective,
+            limit,
+        )
 
     def record(self, name: str) -> Record:
         """The record of a composition by name."""
@@ -116,6 +130,7 @@ class SynthesisResult:
                 "name": self.library.name,
                 "path": str(self.library.path),
                 "modules": list(self.library.modules),
+                "currency": self.library.currency,
             },
             "total": self.total,
             "stages": [
@@ -130,10 +145,13 @@ class SynthesisResult:
             ],
             "planners": planner_tally(self.records.values()),
             "survivors": self.survivor_names,
+            "objective": self.task.objective.as_dict(),
+            "ranking": [r.as_dict() for r in self.ranked()],
+            "search": self.search.as_dict() if self.search else None,
             "workers": self.workers,
             "cores": os.cpu_count(),
             "interrupted": self.interrupted,
-            "paper": paper_reference() if self.task.is_default() else None,
+            "paper": paper_reference() if self.task.is_default() and not self.search else None,
         }
 
 
@@ -153,6 +171,7 @@ def synthesize(
     progress: Progress | None = None,
     stages: Sequence[Stage] | None = None,
     block_size: int = BLOCK_SIZE,
+    best: int | None = None,
 ) -> SynthesisResult:
     """Run every composition of ``library`` through the funnel for ``task``.
 
@@ -164,6 +183,9 @@ def synthesize(
         progress: Called as blocks finish: progress(stage, done, entering).
         stages: The stages to run (``funnel_stages(task)`` when None).
         block_size: Compositions per block of work.
+        best: Find the ``best`` compositions by the task's objective, provably, deciding
+            compositions in ascending order of its module terms (:mod:`synth.best`), instead
+            of deciding every composition.
 
     Returns:
         The result; on Ctrl-C, the result of the stages that finished, marked interrupted.
@@ -177,6 +199,12 @@ def synthesize(
     guard = ResultsFolder(out).open() if out is not None else None
     folder = guard.path if guard is not None else None
     try:
+        if best is not None:
+            from synth.best import synthesize_best
+
+            return synthesize_best(
+                task, library, stages, workers, folder, best, block_size, progress
+            )
         return _run_funnel(task, library, stages, total, workers, block_size, folder, progress)
     finally:
         if guard is not None:

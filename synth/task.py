@@ -18,6 +18,7 @@ from typing import Any, Literal, cast
 
 import numpy as np
 
+from synth.costs import DEFAULT_OBJECTIVE, Objective, parse_objective
 from synth.exceptions import TaskError
 from synth.files import MAX_TASK_BYTES, read_utf8
 from synth.ik import IKSettings, Target
@@ -113,6 +114,7 @@ class Task:
         planner: Obstacle stage settings.
         seed: Seed of every random choice (IK seeds, RRT samples).
         source: Where the task came from (a path, or ``<built-in>``).
+        objective: How survivors are ranked (``[objective]``, :mod:`synth.costs`).
     """
 
     name: str
@@ -132,6 +134,7 @@ class Task:
     planner: PlannerSettings
     seed: int
     source: str = field(default="<task>", compare=False)
+    objective: Objective = DEFAULT_OBJECTIVE
 
     # ---------------------------------------------------------------- frames
 
@@ -248,6 +251,7 @@ _TOP = {
     "dof",
     "ik",
     "planner",
+    "objective",
 }
 
 
@@ -552,6 +556,11 @@ class _Parser:
             planner=planner,
             seed=seed,
             source=self.source,
+            objective=(
+                parse_objective(top["objective"], self.source)
+                if "objective" in top
+                else DEFAULT_OBJECTIVE
+            ),
         )
 
 
