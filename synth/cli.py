@@ -319,6 +319,52 @@ def plot(
     typer.echo(f"wrote {output}")
 
 
+@app.command()
+def view(
+    results: Annotated[Path, typer.Argument(help="Results folder of 'synth run'.")],
+    name: Annotated[
+        str | None,
+        typer.Argument(
+            help="Composition to show first (a survivor, or a rejected one at its failure).",
+            show_default=False,
+        ),
+    ] = None,
+    host: Annotated[
+        str, typer.Option(help="Address to listen on (127.0.0.1: this machine only).")
+    ] = "127.0.0.1",
+    port: Annotated[int, typer.Option(min=1, max=65535, help="Port to listen on.")] = 8080,
+) -> None:
+    """Serve an interactive 3D view of the results in the browser (pip install '.[view]')."""
+    import time
+
+    from synth.view import serve
+
+    viewer = serve(results, name, host=host, port=port)
+    typer.echo(f"synth view: open http://{host}:{viewer.server.get_port()} (Ctrl-C stops)")
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        viewer.server.stop()
+
+
+@app.command("report")
+def report_command(
+    results: Annotated[Path, typer.Argument(help="Results folder of 'synth run'.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="HTML file to write.")] = Path(
+        "report.html"
+    ),
+    best: Annotated[
+        int, typer.Option(min=0, help="Survivors to show in the 3D scene, best first.")
+    ] = 10,
+) -> None:
+    """Write one self-contained HTML report: Table II, funnel, survivors, 3D playback."""
+    from synth.report_html import write_report
+
+    path = write_report(results, output, best=best)
+    typer.echo(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
+
+
 def main() -> None:
     """Entry point of the ``synth`` command."""
     app(prog_name="synth")

@@ -11,3 +11,22 @@ from tests.utils import paper_library
 @pytest.fixture(scope="session")
 def library() -> ModuleLibrary:
     return paper_library()
+
+
+@pytest.fixture(scope="session")
+def small_results(tmp_path_factory: pytest.TempPathFactory):
+    """A results folder of the small task (survivors with both planners' paths, rejections at
+    every stage), for the scene, report and browser tests."""
+    from synth.synthesis import synthesize
+    from tests.utils import small_library, small_task
+
+    root = tmp_path_factory.mktemp("small_results")
+    library = small_library(root / "lib", ("B", "J1", "J2", "L1", "L3", "EE1", "EE2"))
+    task = small_task(
+        **{
+            "rrt_max_nodes = 150": "rrt_max_nodes = 250",
+            "rrt_max_samples = 600": "rrt_max_samples = 700",
+        }
+    )
+    synthesize(task, library, workers=2, out=root / "results")
+    return root / "results"
