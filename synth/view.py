@@ -135,7 +135,7 @@ class Viewer:
         scene, world = self.server.scene, self.world
         scene.set_up_direction("+z")
         lower, upper = world.extent()
-        size = float(max(4.0, 2 * np.abs(np.concatenate([lower, upper])).max()))
+        size = float(max(2.0, 2 * np.ceil(np.abs(np.concatenate([lower, upper])).max() + 0.5)))
         if world.floor is not None:
             scene.add_grid(
                 "/world/floor",
@@ -180,7 +180,7 @@ class Viewer:
         centre = (lower + upper) / 2
         reach = float(np.linalg.norm(upper - lower))
         self.server.initial_camera.look_at = tuple(centre)
-        self.server.initial_camera.position = tuple(centre + reach * np.array([1.1, -1.3, 0.9]))
+        self.server.initial_camera.position = tuple(centre + reach * np.array([0.75, -0.95, 0.7]))
         T = world.T_world_base
         scene.add_frame("/robot", show_axes=False, position=tuple(T[:3, 3]), wxyz=_wxyz(T[:3, :3]))
 

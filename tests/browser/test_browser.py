@@ -1,0 +1,279 @@
+"""The report and ``synth view`` in a real browser: headless Chromium driven by Playwright.
+
+Needs ``pip install '.[browser]'`` and Debian's ``chromium`` (``.ci/browser`` installs it);
+skipped, with the reason, when either is missing. WebGL renders in software (SwiftShader).
+Screenshots go to ``$SYNTH_SCREENSHOTS`` when set (``SYNTH_SCREENSHOTS=docs/img`` refreshes
+the README's), else to the test's temporary folder. The time from starting ``synth view``
+to its first non-blank frame is printed and must be <= 3 s (the issue's target).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from synth.results import read_records, read_summary
+
+pytestmark = pytest.mark.browser
+
+playwright_api = pytest.importorskip(
+    "playwright.sync_api", reason="the browser tests need playwright: pip install '.[browser]'"
+)
+Image = pytest.importorskip("PIL.Image", reason="the browser tests need pillow")
+pytest.importorskip("viser", reason="synth view needs viser: pip install '.[view]'")
+
+CHROMIUM = os.environ.get("SYNTH_CHROMIUM") or next(
+    (p for p in map(shutil.which, ("chromium", "chromium-browser")) if p), None
+)
+if CHROMIUM is None:
+    pytest.skip(
+        "no chromium on PATH (apt-get install chromium, or set SYNTH_CHROMIUM)",
+        allow_module_level=True,
+    )
+FIRST_FRAME_TARGET = 3.0
+"""Seconds from starting ``synth view`` to its first drawn frame, measured by polling screenshots
+of the canvas (an upper bound: a screenshot waits for the compositor); checked unless the
+machine's load is above 1.5 per core, when software WebGL competes for the cores."""
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    with playwright_api.sync_playwright() as p:
+        try:
+            chromium = p.chromium.launch(
+                executable_path=CHROMIUM,
+                args=["--use-gl=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"],
+            )
+        except Exception as e:  # a broken or foreign binary: say so, do not fail the suite
+            pytest.skip(f"{CHROMIUM} does not start under Playwright: {e}")
+        yield chromium
+        chromium.close()
+
+
+@pytest.fixture(scope="module")
+def shots(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = Path(os.environ.get("SYNTH_SCREENSHOTS") or tmp_path_factory.mktemp("shots"))
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def _pixels(png: bytes) -> np.ndarray:
+    """An RGB screenshot as an (h, w, 3) int array."""
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=int)
+
+
+def _drawn_fraction(png: bytes) -> float:
+    """Share of the pixels that differ from the background (the most common colour)."""
+    pixels = _pixels(png).reshape(-1, 3)
+    colours, counts = np.unique(pixels, axis=0, return_counts=True)
+    background = colours[np.argmax(counts)]
+    return float(np.mean(np.abs(pixels - background).sum(axis=1) > 30))
+
+
+def _changed_fraction(a: bytes, b: bytes) -> float:
+    """Share of the pixels that differ between two screenshots of the same size."""
+    pa, pb = _pixels(a), _pixels(b)
+    assert pa.shape == pb.shape
+    return float(np.mean(np.abs(pa - pb).sum(axis=2) > 30))
+
+
+def _red_pixels(png: bytes) -> int:
+    p = _pixels(png)
+    return int(np.sum((p[..., 0] > 180) & (p[..., 1] < 80) & (p[..., 2] < 80)))
+
+
+def _save(shots: Path, name: str, png: bytes) -> None:
+    """Save a screenshot with a 128-colour palette (a third of the size, for the docs)."""
+    Image.open(io.BytesIO(png)).convert("RGB").quantize(colors=128).save(shots / name)
+
+
+# ------------------------------------------------------------------ the report
+
+
+@pytest.fixture(scope="module")
+def report(small_results: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from synth.report_html import write_report
+
+    return write_report(small_results, tmp_path_factory.mktemp("report") / "report.html")
+
+
+def test_report_renders_and_plays(browser, report, small_results, shots):
+    page = browser.new_page(viewport={"width": 1100, "height": 900})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(report.as_uri())
+    page.wait_for_function("window.synthReady === true", timeout=20_000)
+    canvas = page.locator("#scene")
+    canvas.scroll_into_view_if_needed()
+    first = canvas.screenshot()
+    assert _drawn_fraction(first) > 0.02, "the 3D canvas is blank"
+    names = page.locator("#survivors tbody tr td:nth-child(2)").all_inner_texts()
+    assert names == read_summary(small_results)["survivors"]
+    slider = page.locator("#time")
+    slider.focus()
+    slider.press("End")
+    assert page.locator("#scene").get_attribute("data-frame") == slider.get_attribute("max")
+    last = canvas.screenshot()
+    assert _changed_fraction(first, last) > 0.005, "moving the time slider changed nothing"
+    assert "closest pair" in page.locator("#status").inner_text()
+    _save(shots, "report_scene.png", last)
+    page.close()
+    assert not errors
+
+
+# ------------------------------------------------------------------ synth view
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _wait_for_port(port: int, process: subprocess.Popen, timeout: float = 30.0) -> None:
+    end = time.perf_counter() + timeout
+    while time.perf_counter() < end:
+        if process.poll() is not None:
+            raise AssertionError(
+                f"synth view exited: {process.stderr.read() if process.stderr else ''}"
+            )
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+                return
+        except OSError:
+            time.sleep(0.05)
+    raise AssertionError(f"synth view did not listen on port {port} within {timeout} s")
+
+
+class _View:
+    """``synth view`` in a subprocess on a free loopback port."""
+
+    def __init__(self, folder: Path, *names: str):
+        self.port = _free_port()
+        command = "from synth.cli import main; main()"
+        self.started = time.perf_counter()
+        self.process = subprocess.Popen(
+            [sys.executable, "-c", command, "view", str(folder), *names, "--port", str(self.port)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        _wait_for_port(self.port, self.process)
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def stop(self) -> None:
+        self.process.terminate()
+        try:
+            self.process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+
+
+def _canvas_shot(page: Any) -> bytes:
+    """A screenshot of the page's largest canvas (viser's 3D view)."""
+    box = page.evaluate(
+        """() => {
+          let best = null;
+          for (const c of document.querySelectorAll("canvas")) {
+            const r = c.getBoundingClientRect();
+            if (!best || r.width * r.height > best.width * best.height)
+              best = {x: r.x, y: r.y, width: r.width, height: r.height};
+          }
+          return best;
+        }"""
+    )
+    return page.screenshot(clip=box)
+
+
+def _first_frame(page: Any, timeout: float = 30.0) -> bytes:
+    """Poll the 3D canvas until it shows something; returns that screenshot."""
+    page.wait_for_selector("canvas", timeout=timeout * 1000)
+    end = time.perf_counter() + timeout
+    while time.perf_counter() < end:
+        shot = _canvas_shot(page)
+        if _drawn_fraction(shot) > 0.02:
+            return shot
+        time.sleep(0.05)
+    raise AssertionError("synth view's canvas stayed blank")
+
+
+def _dismiss_notifications(page: Any) -> None:
+    for button in page.locator(".mantine-Notification-closeButton").all():
+        button.click()
+
+
+def test_view_first_frame_survivors_and_slider(browser, small_results, shots):
+    page = browser.new_page(viewport={"width": 1000, "height": 700})
+    view = _View(small_results)
+    try:
+        page.goto(view.url)
+        _first_frame(page)
+        seconds = time.perf_counter() - view.started
+        print(f"synth view: first frame {seconds:.2f} s after start")
+        page.wait_for_selector("text=closest pair", timeout=20_000)
+        _dismiss_notifications(page)
+        offered = []
+        for box in page.get_by_role("combobox").all():
+            if box.input_value() in read_summary(small_results)["survivors"]:
+                box.click()
+                offered = page.get_by_role("option").all_inner_texts()
+                page.keyboard.press("Escape")
+        assert offered == read_summary(small_results)["survivors"]
+        time.sleep(0.5)
+        before = page.screenshot()
+        slider = page.get_by_role("slider").first
+        slider.focus()
+        slider.press("End")
+        page.wait_for_selector("text=t = 1.000", timeout=10_000)
+        time.sleep(0.7)
+        after = page.screenshot()
+        assert _changed_fraction(before, after) > 0.003, "moving the time slider changed nothing"
+        _save(shots, "view.png", after)
+        load = os.getloadavg()[0] / (os.cpu_count() or 1)
+        if load <= 1.5:  # the target holds on a machine that is not overloaded
+            assert seconds <= FIRST_FRAME_TARGET, f"first frame after {seconds:.2f} s"
+        else:
+            print(f"  (load {load:.1f} per core: the {FIRST_FRAME_TARGET} s target is not checked)")
+    finally:
+        page.close()
+        view.stop()
+
+
+def test_view_shows_a_rejection(browser, small_results, shots):
+    record = next(
+        r
+        for r in read_records(small_results, passed=False)
+        if r.stage == "obstacles" and "collides" in r.reason
+    )
+    page = browser.new_page(viewport={"width": 1000, "height": 700})
+    view = _View(small_results, record.name)
+    try:
+        page.goto(view.url)
+        shot = _first_frame(page)
+        assert _drawn_fraction(shot) > 0.02
+        page.wait_for_selector("text=rejected at stage", timeout=20_000)
+        text = page.locator("body").inner_text()
+        assert record.reason in text and "in red" in text
+        _dismiss_notifications(page)
+        time.sleep(0.7)
+        shot = page.screenshot()
+        assert _red_pixels(shot) > 200, "the bodies at fault are not drawn in red"
+        _save(shots, "view_rejected.png", shot)
+    finally:
+        page.close()
+        view.stop()
