@@ -16,6 +16,7 @@ from __future__ import annotations
 import io
 import threading
 import time
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -192,7 +193,7 @@ class Viewer:
         self._composition = gui.add_dropdown("composition", self.names, initial_value=first)
         self._planner = gui.add_dropdown("path", ["-"], initial_value="-")
         self._play = gui.add_button("play", icon=None)
-        self._time = gui.add_slider("t", min=0.0, max=1.0, step=0.004, initial_value=0.0)
+        self._time = gui.add_slider("time t", min=0.0, max=1.0, step=0.004, initial_value=0.0)
         self._speed = gui.add_slider("speed", min=0.25, max=4.0, step=0.25, initial_value=1.0)
         self._info = gui.add_markdown("")
         self._composition.on_update(lambda _: self.show(self._composition.value))
@@ -229,7 +230,9 @@ class Viewer:
             scene = RobotScene(self.folder, name, summary=self.summary)
             self._scene = scene
             if self._urdf is not None:
-                self._urdf.remove()
+                with warnings.catch_warnings():  # ViserUrdf removes children twice
+                    warnings.simplefilter("ignore", UserWarning)
+                    self._urdf.remove()
             self._clear_overlays()
             urdf = yourdfpy.URDF.load(io.StringIO(scene.urdf), load_meshes=False)
             self._urdf = ViserUrdf(self.server, urdf, root_node_name="/robot/model")
@@ -237,7 +240,7 @@ class Viewer:
             if name in self.summary.get("survivors", []):
                 document = read_survivor(self.folder, name)
                 for key, waypoints in stored_paths(document).items():
-                    self._motions[key] = scene.motion(waypoints, key)
+                    self._motions[planner_title(key)] = scene.motion(waypoints, key)
                 self._draw_traces()
                 keys = list(self._motions)
                 self._planner.options = keys
@@ -257,13 +260,13 @@ class Viewer:
             ball.color = COLORS["obstacle"]
 
     def _draw_traces(self) -> None:
-        for key, motion in self._motions.items():
+        for motion in self._motions.values():
             points = np.stack([motion.tcp[:-1], motion.tcp[1:]], axis=1)
             self._overlays.append(
                 self.server.scene.add_line_segments(
-                    f"/traces/{key.replace(':', '_')}",
+                    f"/traces/{motion.planner.replace(':', '_')}",
                     points,
-                    COLORS.get(key, (90, 90, 90)),
+                    COLORS.get(motion.planner, (90, 90, 90)),
                     thickness=3.0,
                     thickness_units="screen",
                 )
