@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from synth.report import table_rows
-from synth.results import StageSummary, read_summary, read_survivor
+from synth.results import Record, StageSummary, read_records, read_summary, read_survivor
 from synth.scene import (
     Motion,
     RobotScene,
@@ -55,7 +55,11 @@ def report_html(folder: Path | str, *, best: int = BEST) -> str:
     folder = Path(folder)
     summary = read_summary(folder)
     rows = ranked_survivors(summary)
-    documents = {row["name"]: read_survivor(folder, row["name"]) for row in rows}
+    records = {r.name: r for r in read_records(folder, passed=True)}
+    documents = {
+        row["name"]: _document(folder, row["name"], records, full=i < best)
+        for i, row in enumerate(rows)
+    }
     scene_data = {
         "world": _world_json(World.of(summary)),
         "robots": [
@@ -96,8 +100,20 @@ def report_html(folder: Path | str, *, best: int = BEST) -> str:
 # ------------------------------------------------------------------ 3D data
 
 
-def _round(values: np.ndarray) -> list[float]:
-    return [round(float(v), DECIMALS) for v in np.asarray(values, float).ravel()]
+def _document(
+    folder: Path, name: str, records: Mapping[str, Record], *, full: bool
+) -> Mapping[str, Any]:
+    """A survivor's JSON (for the 3D scene), or its record's data (enough for the table and
+    much smaller: no sampled paths)."""
+    if full or name not in records:
+        return read_survivor(folder, name)
+    record = records[name]
+    return {"name": name, "index": record.index, "dof": record.dof, **record.data}
+
+
+def _round(values: Any) -> list[float]:
+    rounded: list[float] = np.round(np.asarray(values, float).ravel(), DECIMALS).tolist()
+    return rounded
 
 
 def _world_json(world: World) -> dict[str, Any]:

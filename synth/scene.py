@@ -211,17 +211,23 @@ class RobotScene:
         return [model.names[j] for j in range(1, model.njoints)]
 
     def segments(self, q: np.ndarray) -> np.ndarray:
-        """Body end points at q (n_bodies, 2, 3) [m], world frame."""
+        """Body end points at q (n_bodies, 2, 3) [m], world frame (one forward kinematics)."""
+        import pinocchio as pin
+
         robot = self.robot
-        axes = robot.segments(q)
+        pin.framesForwardKinematics(robot.model, robot.data, np.asarray(q, dtype=float))
+        frames = robot.data.oMf
         out = np.empty((len(self.bodies), 2, 3))
-        for i, body in enumerate(self.bodies):
+        for i, (body, shape) in enumerate(zip(self.bodies, robot.bodies, strict=True)):
             if body.kind == "end_effector":
-                out[i] = robot.tcp_position(q)
-            elif body.shape == "sphere":
-                out[i] = axes[i].mean(axis=0)
+                out[i] = frames[robot.tcp_frame].translation
+                continue
+            T = frames[shape.frame_id].homogeneous @ shape.T_frame_cylinder
+            if body.shape == "sphere":
+                out[i] = T[:3, 3]
             else:
-                out[i] = axes[i]
+                half = shape.length / 2 * T[:3, 2]
+                out[i, 0], out[i, 1] = T[:3, 3] - half, T[:3, 3] + half
         T = self.world.T_world_base
         return out @ T[:3, :3].T + T[:3, 3]
 
