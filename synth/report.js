@@ -168,8 +168,15 @@
     o.value = i; o.textContent = (r.rank ? r.rank + ". " : "") + r.name; select.appendChild(o);
   });
   let robot = data.robots[0], frame = 0, playing = false, last = 0;
+  function tube(points, radius) { // model matrices of thin cylinders along a polyline
+    const out = [];
+    for (let k = 0; k + 5 < points.length; k += 3)
+      out.push(along(points.slice(k, k + 3), points.slice(k + 3, k + 6), radius));
+    return out;
+  }
   function choose(i) {
     robot = data.robots[i]; frame = 0;
+    if (!robot.tube) robot.tube = tube(robot.tcp, 0.01);
     slider.max = robot.times.length - 1; slider.value = 0; draw();
   }
   select.addEventListener("change", () => choose(+select.value));
@@ -227,11 +234,12 @@
         }
       }
     }
-    drawLines(robot.tcp, COLORS.trace, gl.LINE_STRIP);
+    for (const m of robot.tube) drawMesh(CYLINDER, m, COLORS.trace);
     for (const other of Object.values(robot.others)) drawLines(other, COLORS.other, gl.LINE_STRIP);
     const d = robot.clearance[frame];
     if (d !== null) {
       const q = robot.closest.slice(frame * 6, frame * 6 + 6);
+      drawMesh(CYLINDER, along(q.slice(0, 3), q.slice(3, 6), 0.008), COLORS.closest);
       gl.disable(gl.DEPTH_TEST); drawLines(q, COLORS.closest, gl.LINES); gl.enable(gl.DEPTH_TEST);
     }
     // obstacles last, translucent

@@ -335,8 +335,8 @@ def _scene_controls() -> str:
         '<span id="clock"></span></div>'
         '<div id="status"></div>'
         '<p class="hint">Drag to turn, wheel to zoom. Capsules and spheres are the collision '
-        "model; red line: the closest pair at this time; thin lines: the TCP traces (dashed "
-        "grey: other planners' paths).</p></div>"
+        "model; red line: the closest pair at this time; thin lines: the TCP traces (grey: "
+        "other planners' paths).</p></div>"
     )
 
 

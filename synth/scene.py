@@ -6,9 +6,10 @@ Everything is in the world frame [m]. The robot is drawn as its collision model
 as spheres at their cylinders' centres, the end effector as a sphere at the TCP. A body is a
 segment ``a``-``b`` with a radius (a sphere has ``a == b``), so a pose over time is two points.
 
-The clearance at each time is the closest pair of the collision model's pairs (body-obstacle
-and non-neighbouring body-body) and its two closest points, from closed-form segment-segment
-distances (tests compare them with Coal's).
+The clearance at each time is the closest body-obstacle pair of the collision model and its
+two closest points (the closest self pair is kept beside it: links two apart touch their joint
+sphere at a constant distance, so it says little), from closed-form segment-segment distances
+(tests compare them with Coal's).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -146,10 +147,12 @@ class Motion:
         q: Joint positions (m, nq) [rad | m].
         segments: Body end points (m, n_bodies, 2, 3) [m], world frame.
         tcp: The TCP trace (m, 3) [m], world frame.
-        clearance: The closest pair's signed distance (m,) [m] (inf without pairs).
+        clearance: The closest body-obstacle pair's signed distance (m,) [m] (of all pairs
+            when the task has no obstacles; inf without pairs).
         closest: Its two closest points (m, 2, 3) [m], world frame.
         pair: Index of the closest pair in ``pairs`` (m,), -1 without pairs.
         pairs: (body index, other) per pair: an obstacle index >= 0, or -1 - body index.
+        self_clearance: The closest pair of bodies' signed distance (m,) [m] (inf if none).
     """
 
     name: str
@@ -162,6 +165,7 @@ class Motion:
     closest: np.ndarray
     pair: np.ndarray
     pairs: tuple[tuple[int, int], ...]
+    self_clearance: np.ndarray
 
 
 class RobotScene:
@@ -240,7 +244,9 @@ class RobotScene:
     def poses(self, Q: np.ndarray, times: np.ndarray, planner: str) -> Motion:
         """The robot at configurations Q (m, nq) labelled by ``times``."""
         S = np.array([self.segments(q) for q in Q]).reshape(len(Q), len(self.bodies), 2, 3)
-        clearance, closest, pair = self.closest_pairs(S)
+        which = "obstacles" if self.world.obstacles else "all"
+        clearance, closest, pair = self.closest_pairs(S, which)
+        own = self.closest_pairs(S, "self")[0]
         return Motion(
             self.name,
             planner,
@@ -252,11 +258,22 @@ class RobotScene:
             closest,
             pair,
             tuple(self.collisions.pairs),
+            own,
         )
 
-    def closest_pairs(self, S: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(clearance (m,) [m], closest points (m, 2, 3), pair (m,)) for body segments S."""
-        pairs = self.collisions.pairs
+    def closest_pairs(
+        self, S: np.ndarray, which: Literal["all", "obstacles", "self"] = "all"
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(clearance (m,) [m], closest points (m, 2, 3), pair (m,)) for body segments S
+        (m, n_bodies, 2, 3), over all pairs, the body-obstacle ones or the self ones; pair
+        indexes the collision model's ``pairs``."""
+        every = self.collisions.pairs
+        chosen = [
+            k
+            for k, (_, other) in enumerate(every)
+            if which == "all" or (other >= 0) == (which == "obstacles")
+        ]
+        pairs = [every[k] for k in chosen]
         m = len(S)
         if not pairs:
             return np.full(m, np.inf), np.zeros((m, 2, 3)), np.full(m, -1)
@@ -292,7 +309,7 @@ class RobotScene:
         u = np.where(n > 1e-12, u / np.maximum(n, 1e-12), 0.0)
         p1 = c1 + u * r1[best][:, None]
         p2 = c2 - u * r2[best][:, None]
-        return d[rows, best], np.stack([p1, p2], axis=1), best
+        return d[rows, best], np.stack([p1, p2], axis=1), np.asarray(chosen)[best]
 
     def pair_label(self, pair: int) -> tuple[str, str]:
         """(the body's label, the other body's or obstacle's name) of a pair."""

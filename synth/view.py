@@ -293,7 +293,8 @@ class Viewer:
         self._info.content = (
             f"**{motion.name}**, {title}\n\n"
             f"t = {motion.times[k]:.3f}: closest pair {' / '.join(pair)}"
-            f", **{motion.clearance[k]:.3f} m**\n\n"
+            f", **{motion.clearance[k]:.3f} m** (closest self pair "
+            f"{motion.self_clearance[k]:.3f} m)\n\n"
             f"smallest clearance along the path: {motion.clearance[lowest]:.3f} m "
             f"at t = {motion.times[lowest]:.3f}"
         )

@@ -42,9 +42,12 @@ def test_motion_matches_pinocchio_and_coal(small_results):
     T = np.asarray(document["T_world_base"])
     tcp = np.array([T[:3, :3] @ scene.robot.tcp_position(q) + T[:3, 3] for q in motion.q])
     assert np.allclose(motion.tcp, tcp, atol=1e-12)
-    # the clearance of the closed forms equals Coal's closest pair at every sample
-    coal = scene.collisions.closest_along(motion.q)
-    assert np.allclose(motion.clearance, coal, atol=1e-9)
+    # the clearances of the closed forms equal Coal's closest pairs at every sample
+    coal, pairs = scene.collisions.clearances_along(motion.q)
+    assert np.allclose(motion.clearance, coal[:, 0], atol=1e-9)
+    assert np.allclose(motion.self_clearance, coal[:, 1], atol=1e-9)
+    assert np.all(scene.collisions.closest_along(motion.q) <= motion.clearance + 1e-12)
+    assert np.array_equal(motion.pair, pairs[:, 0])  # the same body-obstacle pair as Coal's
     # the closest points lie on the two shapes' surfaces, as far apart as the clearance
     gap = np.linalg.norm(motion.closest[:, 1] - motion.closest[:, 0], axis=1)
     assert np.allclose(gap, np.abs(motion.clearance), atol=1e-9)
