@@ -438,8 +438,8 @@ def failure(scene: RobotScene, record: Record) -> Failure:
 
     obstacles: the first contact of the obstacle-free path (where the planners begin), or
     the colliding start/goal configuration; static: the least loaded IK solution with its
-    most loaded joint; path: the sample of the closest solution pair's cubic path with the
-    highest torque ratio; earlier stages: an IK solution, or the middle of the joint ranges.
+    most loaded joint; path: the first overloaded sample of the closest solution pair's cubic
+    path; earlier stages: an IK solution, or the middle of the joint ranges.
     """
     from synth.stages.path import solution_pairs
 
@@ -518,12 +518,10 @@ def _most_loaded(
     q_s, q_g = next(iter(pairs(tuple(starts), tuple(goals))))
     times, Q = JointPath.cubic(q_s, q_g).sample(float(scene.summary["task"]["dt"]))
     R = np.array([ratio(q) for q in Q])
-    k = int(np.argmax(R.max(axis=1)))
-    return (
-        Q[k],
-        int(np.argmax(R[k])),
-        f"the most loaded sample of the closest pair's path, t = {times[k]:.3f}",
-    )
+    over = np.flatnonzero(R.max(axis=1) > 1.0 + 1e-9)  # the first excess, as the path stage
+    k = int(over[0]) if len(over) else int(np.argmax(R.max(axis=1)))
+    what = f"the first overloaded sample of the closest pair's cubic path, t = {times[k]:.3f}"
+    return Q[k], int(np.argmax(R[k])), what
 
 
 def _joint_body(scene: RobotScene, joint: int) -> tuple[int, ...]:
