@@ -7,10 +7,10 @@ network, no CDN; the page opens from disk.
 The 3D scene is a small WebGL renderer written for this page (``report.js``, inlined): the
 robots are drawn as their collision model (capsules and spheres), whose poses are computed
 here in Python for every sample of every path (:mod:`synth.scene`) and embedded as JSON, with
-the TCP traces and the closest pair at each sample. viser can serialise a scene for its
-static client, but that client is a multi-megabyte JavaScript bundle in several files that
-loads the scene with ``fetch`` (refused for ``file://`` pages); inlining it would tie the
-report to one viser build. The renderer here is about 300 lines and needs nothing.
+the TCP traces and the closest pair at each sample. viser can also write a scene as one
+page (``get_scene_serializer().as_html()``: its 0.8 MB client with a recording inlined), but
+that is a page of its own, played as timed messages, and tied to one viser client build; this
+scene is part of the report's page, indexed by path sample, and follows the report's controls.
 """
 
 from __future__ import annotations
