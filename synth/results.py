@@ -244,3 +244,8 @@ def _records_named(folder: Path, name: str) -> Iterator[Record]:
             yield Record(idx, nm, dof, st, bool(ok), reason, json.loads(data))
     finally:
         connection.close()
+
+
+def read_record(folder: Path | str, name: str) -> Record | None:
+    """The record of one composition of a results folder by name, or None."""
+    return next(_records_named(Path(folder), name), None)

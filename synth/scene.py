@@ -244,7 +244,7 @@ class RobotScene:
     def poses(self, Q: np.ndarray, times: np.ndarray, planner: str) -> Motion:
         """The robot at configurations Q (m, nq) labelled by ``times``."""
         S = np.array([self.segments(q) for q in Q]).reshape(len(Q), len(self.bodies), 2, 3)
-        which = "obstacles" if self.world.obstacles else "all"
+        which: Literal["obstacles", "all"] = "obstacles" if self.world.obstacles else "all"
         clearance, closest, pair = self.closest_pairs(S, which)
         own = self.closest_pairs(S, "self")[0]
         return Motion(

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from synth.exceptions import MissingExtraError, ResultsError
-from synth.results import read_records, read_summary, read_survivor
+from synth.results import read_record, read_summary, read_survivor
 from synth.scene import (
     Failure,
     Motion,
@@ -321,7 +321,7 @@ class Viewer:
         )
 
     def _show_failure(self, scene: RobotScene, name: str) -> None:
-        record = next((r for r in read_records(self.folder) if r.name == name), None)
+        record = read_record(self.folder, name)
         if record is None:
             raise ResultsError(f"{name!r} is not a composition of the run in {self.folder}")
         found: Failure = failure(scene, record)

@@ -158,3 +158,11 @@ def test_failure_without_a_configuration(small_results, stage):
     scene = RobotScene(small_results, record.name)
     found = failure(scene, record)
     assert scene.robot.within_limits(found.q) and found.reason == record.reason
+
+
+def test_read_record_by_name(small_results):
+    from synth.results import read_record
+
+    first = next(read_records(small_results))
+    assert read_record(small_results, first.name) == first
+    assert read_record(small_results, "B-J9-EE1") is None
