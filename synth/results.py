@@ -436,3 +436,8 @@ def _records_named(folder: Path, name: str) -> Iterator[Record]:
             yield _record(db, row)
     finally:
         connection.close()
+
+
+def read_record(folder: Path | str, name: str) -> Record | None:
+    """The record of one composition of a results folder by name, or None."""
+    return next(_records_named(Path(folder), name), None)
