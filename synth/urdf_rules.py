@@ -29,7 +29,7 @@ MAX_MODULE_NAME = 16  # characters: a 6-DOF composition's file name stays far be
 MAX_ELEMENT_NAME = 64  # characters of a link or joint name
 MAX_MODULE_FILES = 256
 
-MODULE_ATTRIBUTES: frozenset[str] = frozenset({"name", "kind", "in", "out"})
+MODULE_ATTRIBUTES: frozenset[str] = frozenset({"name", "kind", "in", "out", "price"})
 """Attributes of the ``<module>`` root element."""
 
 ELEMENTS: dict[str, dict[str, frozenset[str]]] = {
@@ -87,6 +87,7 @@ NUMBER_BOUNDS: dict[tuple[str, str], tuple[float, float]] = {
     ("origin", "xyz"): (-_POSITION, _POSITION),
     ("origin", "rpy"): (-_ANGLE, _ANGLE),
     ("axis", "xyz"): (-1.0, 1.0),
+    ("module", "price"): (0.0, 1e12),  # in the library's currency
     ("limit", "effort"): (0.0, 1e6),  # [N m] or [N]
     ("limit", "velocity"): (0.0, 1e4),  # [rad/s] or [m/s]
     ("box", "size"): (0.0, 2 * _POSITION),
