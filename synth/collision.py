@@ -368,6 +368,21 @@ class CollisionModel:
         k = int(np.argmin(values))
         return float(values[k]), k
 
+    def nearest_points(self, pair: int) -> np.ndarray:
+        """The two closest points (2, 3) [m], base frame, of a pair of :attr:`pairs` at the
+        configuration of the last :meth:`clearances` call (the body's first). For a self pair
+        whose cylinders were not refined, those of the enclosing capsules."""
+        if pair < self.n_obstacle_pairs:
+            result = self._world_data.distanceResults[pair]
+        else:
+            k = pair - self.n_obstacle_pairs
+            refined = self._self_values is not None and self._self_values[k] <= REFINE
+            if refined:
+                result = self._exact_data.distanceResults[k]
+            else:
+                result = self._own_data.distanceResults[k]
+        return np.array([result.getNearestPoint1(), result.getNearestPoint2()])
+
     def closest_along(self, Q: np.ndarray) -> np.ndarray:
         """The smallest value over all pairs [m] at each configuration of Q (m, nq), shape
         (m,) (inf without pairs): signed distances to the obstacles, lower bounds for self

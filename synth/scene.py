@@ -222,16 +222,14 @@ class RobotScene:
         pin.framesForwardKinematics(robot.model, robot.data, np.asarray(q, dtype=float))
         frames = robot.data.oMf
         out = np.empty((len(self.bodies), 2, 3))
-        for i, (body, shape) in enumerate(zip(self.bodies, robot.bodies, strict=True)):
-            if body.kind == "end_effector":
+        for i, body in enumerate(self.collisions.bodies):
+            if body.shape == "sphere":  # the TCP sphere
                 out[i] = frames[robot.tcp_frame].translation
                 continue
+            shape = robot.bodies[body.module]
             T = frames[shape.frame_id].homogeneous @ shape.T_frame_cylinder
-            if body.shape == "sphere":
-                out[i] = T[:3, 3]
-            else:
-                half = shape.length / 2 * T[:3, 2]
-                out[i, 0], out[i, 1] = T[:3, 3] - half, T[:3, 3] + half
+            half = shape.length / 2 * T[:3, 2]
+            out[i, 0], out[i, 1] = T[:3, 3] - half, T[:3, 3] + half
         T = self.world.T_world_base
         return out @ T[:3, :3].T + T[:3, 3]
 
@@ -245,8 +243,8 @@ class RobotScene:
         """The robot at configurations Q (m, nq) labelled by ``times``."""
         S = np.array([self.segments(q) for q in Q]).reshape(len(Q), len(self.bodies), 2, 3)
         which: Literal["obstacles", "all"] = "obstacles" if self.world.obstacles else "all"
-        clearance, closest, pair = self.closest_pairs(S, which)
-        own = self.closest_pairs(S, "self")[0]
+        clearance, closest, pair = self.closest_pairs(Q, which)
+        own = self.closest_pairs(Q, "self")[0]
         return Motion(
             self.name,
             planner,
@@ -262,54 +260,28 @@ class RobotScene:
         )
 
     def closest_pairs(
-        self, S: np.ndarray, which: Literal["all", "obstacles", "self"] = "all"
+        self, Q: np.ndarray, which: Literal["all", "obstacles", "self"] = "all"
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(clearance (m,) [m], closest points (m, 2, 3), pair (m,)) for body segments S
-        (m, n_bodies, 2, 3), over all pairs, the body-obstacle ones or the self ones; pair
-        indexes the collision model's ``pairs``."""
-        every = self.collisions.pairs
-        chosen = [
-            k
-            for k, (_, other) in enumerate(every)
-            if which == "all" or (other >= 0) == (which == "obstacles")
-        ]
-        pairs = [every[k] for k in chosen]
-        m = len(S)
-        if not pairs:
-            return np.full(m, np.inf), np.zeros((m, 2, 3)), np.full(m, -1)
-        radius = np.array([b.radius for b in self.bodies])
-        first = np.array([p[0] for p in pairs])
-        A1, B1, r1 = S[:, first, 0], S[:, first, 1], radius[first]
-        A2 = np.empty_like(A1)
-        B2 = np.empty_like(A1)
-        r2 = np.empty(len(pairs))
-        for k, (_, other) in enumerate(pairs):
-            if other >= 0:
-                ball = self.world.obstacles[other]
-                A2[:, k] = B2[:, k] = ball.center
-                r2[k] = ball.radius
-            else:
-                A2[:, k], B2[:, k], r2[k] = (
-                    S[:, -1 - other, 0],
-                    S[:, -1 - other, 1],
-                    radius[-1 - other],
-                )
-        c1, c2 = segment_closest_points(
-            A1.reshape(-1, 3), B1.reshape(-1, 3), A2.reshape(-1, 3), B2.reshape(-1, 3)
-        )
-        gap = np.linalg.norm(c1 - c2, axis=1).reshape(m, len(pairs))
-        d = gap - r1 - r2
-        best = np.argmin(d, axis=1)
-        rows = np.arange(m)
-        c1 = c1.reshape(m, len(pairs), 3)[rows, best]
-        c2 = c2.reshape(m, len(pairs), 3)[rows, best]
-        # Move the axis points out to the shapes' surfaces along the line between them.
-        u = c2 - c1
-        n = np.linalg.norm(u, axis=1, keepdims=True)
-        u = np.where(n > 1e-12, u / np.maximum(n, 1e-12), 0.0)
-        p1 = c1 + u * r1[best][:, None]
-        p2 = c2 - u * r2[best][:, None]
-        return d[rows, best], np.stack([p1, p2], axis=1), np.asarray(chosen)[best]
+        """(clearance (m,) [m], closest points (m, 2, 3) [m] world frame, pair (m,)) at
+        configurations Q (m, nq), over all pairs, the body-obstacle ones or the self ones, by
+        the collision model itself (Coal on the URDF's cylinders and the TCP sphere); pair
+        indexes the collision model's ``pairs`` (-1 where there is none)."""
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        m = len(Q)
+        clearance, closest, pair = np.full(m, np.inf), np.zeros((m, 2, 3)), np.full(m, -1)
+        T = self.world.T_world_base
+        for k, q in enumerate(Q):
+            d_world, i_world, d_own, i_own = self.collisions.clearances(q)
+            options = []
+            if which != "self" and i_world >= 0:
+                options.append((d_world, i_world))
+            if which != "obstacles" and i_own >= 0:
+                options.append((d_own, i_own))
+            if not options:
+                continue
+            clearance[k], pair[k] = min(options)
+            closest[k] = self.collisions.nearest_points(int(pair[k])) @ T[:3, :3].T + T[:3, 3]
+        return clearance, closest, pair
 
     def pair_label(self, pair: int) -> tuple[str, str]:
         """(the body's label, the other body's or obstacle's name) of a pair."""
@@ -477,8 +449,7 @@ def failure(scene: RobotScene, record: Record) -> Failure:
 
 
 def _contact_failure(scene: RobotScene, record: Record, q: np.ndarray, what: str) -> Failure:
-    S = scene.segments(q)[None]
-    d, _, pair = scene.closest_pairs(S)
+    d, _, pair = scene.closest_pairs(q[None])
     body, other = scene.collisions.pairs[int(pair[0])]
     bodies = (body,) if other >= 0 else (body, -1 - other)
     return Failure(

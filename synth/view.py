@@ -353,7 +353,7 @@ class Viewer:
                 )
         if found.obstacle is not None:
             self._obstacles[found.obstacle].color = COLORS["hit"]
-        d, closest, pair = scene.closest_pairs(segments[None])
+        d, closest, pair = scene.closest_pairs(found.q[None])
         self._draw_clearance(scene, closest[0], float(d[0]), int(pair[0]))
         at_fault = ", ".join(scene.bodies[i].label for i in found.highlight) or "none"
         self._info.content = (

@@ -36,7 +36,8 @@ def test_a_module_without_price_has_none(tmp_path) -> None:
 
 
 @pytest.mark.parametrize(
-    ("price", "says"), [("-5", "'price' must be >= 0"), ("cheap", "'price' must be an ASCII decimal number")]
+    ("price", "says"),
+    [("-5", "'price' must be >= 0"), ("cheap", "'price' must be an ASCII decimal number")],
 )
 def test_bad_prices_are_one_line_errors(tmp_path, price: str, says: str) -> None:
     with pytest.raises(ModuleError, match=says) as caught:

@@ -71,7 +71,11 @@ def test_report_is_self_contained_with_tables(small_results):
     assert table[1][:2] == ["compositions (eq. 2)", str(summary["total"])]
     assert [row[1] for row in table[2:]] == [str(s["remaining"]) for s in summary["stages"]]
     survivors = page.rows["survivors"]
-    assert [row[1] for row in survivors[1:]] == summary["survivors"]
+    order = (
+        [r["name"] for r in summary["ranking"]] if summary.get("ranking") else summary["survivors"]
+    )
+    assert sorted(order) == sorted(summary["survivors"])
+    assert [row[1] for row in survivors[1:]] == order
     assert text.count("<rect") >= len(summary["stages"]) + 1  # a bar per count
 
 
@@ -79,7 +83,10 @@ def test_embedded_scene_matches_the_scene_module(small_results):
     text = report_html(small_results, best=3)
     data = _scene(text)
     summary = read_summary(small_results)
-    assert [r["name"] for r in data["robots"]] == summary["survivors"][:3]
+    order = (
+        [r["name"] for r in summary["ranking"]] if summary.get("ranking") else summary["survivors"]
+    )
+    assert [r["name"] for r in data["robots"]] == order[:3]
     robot = data["robots"][0]
     scene = RobotScene(small_results, robot["name"], summary=summary)
     document = read_survivor(small_results, robot["name"])

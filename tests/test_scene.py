@@ -99,7 +99,7 @@ def test_failure_of_a_start_in_collision(small_results):
     record = next(r for r in _rejected(small_results, "obstacles") if "collides" in r.reason)
     scene = RobotScene(small_results, record.name, summary=summary)
     found = failure(scene, record)
-    d, _, pair = scene.closest_pairs(scene.segments(found.q)[None])
+    d, _, pair = scene.closest_pairs(found.q[None])
     assert d[0] < 0 and found.obstacle == 0
     body, other = scene.collisions.pairs[int(pair[0])]
     assert found.highlight == (body,) and other == 0

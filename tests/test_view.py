@@ -29,7 +29,10 @@ def viewer(small_results):
 
 def test_view_offers_survivors_and_both_planners(viewer, small_results):
     summary = read_summary(small_results)
-    assert viewer.names == summary["survivors"]
+    order = (
+        [r["name"] for r in summary["ranking"]] if summary.get("ranking") else summary["survivors"]
+    )
+    assert viewer.names == order
     both = next(
         n
         for n in summary["survivors"]
