@@ -195,8 +195,15 @@ class CollisionModel:
         for a, b in self_pairs:
             exact.addCollisionPair(pin.CollisionPair(a, b))
             own.addCollisionPair(pin.CollisionPair(a, b))
+        every = pin.GeometryModel(world)  # + the capsules: every pair in one call
+        for shape in shapes:
+            every.addGeometryObject(_enclosing_capsule(shape))
+        for a, b in self_pairs:
+            offset = n + len(self.obstacles)
+            every.addCollisionPair(pin.CollisionPair(offset + a, offset + b))
         self._world, self._world_data = world, pin.GeometryData(world)
         self._own, self._own_data = own, pin.GeometryData(own)
+        self._every, self._every_data = every, pin.GeometryData(every)
         self._exact, self._exact_data = exact, pin.GeometryData(exact)
         self._self_values: np.ndarray | None = None  # refined self values at the last q
         self.n_obstacle_pairs = len(obstacle_pairs)
@@ -372,10 +379,25 @@ class CollisionModel:
         """The smallest value over all pairs [m] at each configuration of Q (m, nq), shape
         (m,) (inf without pairs): signed distances to the obstacles, lower bounds for self
         pairs (see :meth:`clearances`)."""
+        if not self.pairs:
+            return np.full(len(Q), np.inf)
+        model, data, every, every_data = (
+            self.robot.model,
+            self.robot.data,
+            self._every,
+            self._every_data,
+        )
+        results = every_data.distanceResults
         out = np.empty(len(Q))
         for k, q in enumerate(Q):
-            d_world, _, d_own, _ = self.clearances(q)
-            out[k] = min(d_world, d_own)
+            # One call on the cylinders' obstacle pairs and the capsules' self pairs; the
+            # closest value is final unless it is a capsule pair within REFINE (refining
+            # only raises self values).
+            i = pin.computeDistances(model, data, every, every_data, q)
+            out[k] = results[i].min_distance
+            if i >= self.n_obstacle_pairs and out[k] <= REFINE:
+                d_world, _, d_own, _ = self.clearances(q)
+                out[k] = min(d_world, d_own)
         return out
 
     def distances(self, q: npt.ArrayLike) -> np.ndarray:

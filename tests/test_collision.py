@@ -172,6 +172,18 @@ def test_self_values_bound_the_cylinders_distance(library):
     assert refined >= 3  # 4 with these seeds: close but separated pairs are rare
 
 
+def test_closest_along_is_the_smallest_pair_value(library):
+    """The one-call fast path of closest_along equals the smallest of all pair values."""
+    rng = np.random.default_rng(41)
+    for composition in random_compositions(library, 8, seed=42):
+        robot = Robot.from_composition(composition)
+        obstacles = [Obstacle(rng.uniform(-1.5, 1.5, 3), 0.3, f"O{i}") for i in range(2)]
+        model = CollisionModel(robot, obstacles)
+        Q = np.array([rng.uniform(robot.lower, robot.upper) for _ in range(30)])
+        expected = [model.distances(q).min() for q in Q]
+        assert np.allclose(model.closest_along(Q), expected, atol=1e-9)
+
+
 def test_ee2_housing_in_o2_is_detected(library):
     """Issue 7's case: at t = 0.5086 of its certified path, the EE2 housing cylinder of this
     survivor is 0.50 mm inside O2 while the TCP sphere is 5.2 mm clear."""
