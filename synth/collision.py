@@ -39,6 +39,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import coal
@@ -188,26 +189,39 @@ class CollisionModel:
             )
         for b, j in obstacle_pairs:
             world.addCollisionPair(pin.CollisionPair(b, n + j))
-        exact, own = pin.GeometryModel(), pin.GeometryModel()
-        for shape in shapes:
-            exact.addGeometryObject(shape)
-            own.addGeometryObject(_enclosing_capsule(shape))
+        capsules = [_enclosing_capsule(shape) for shape in shapes]
+        own = pin.GeometryModel()
+        for capsule in capsules:
+            own.addGeometryObject(capsule)
         for a, b in self_pairs:
-            exact.addCollisionPair(pin.CollisionPair(a, b))
             own.addCollisionPair(pin.CollisionPair(a, b))
         every = pin.GeometryModel(world)  # + the capsules: every pair in one call
-        for shape in shapes:
-            every.addGeometryObject(_enclosing_capsule(shape))
+        for capsule in capsules:
+            every.addGeometryObject(capsule)
+        offset = n + len(self.obstacles)
         for a, b in self_pairs:
-            offset = n + len(self.obstacles)
             every.addCollisionPair(pin.CollisionPair(offset + a, offset + b))
         self._world, self._world_data = world, pin.GeometryData(world)
         self._own, self._own_data = own, pin.GeometryData(own)
         self._every, self._every_data = every, pin.GeometryData(every)
-        self._exact, self._exact_data = exact, pin.GeometryData(exact)
+        self._shapes, self._self_pairs = shapes, self_pairs
         self._self_values: np.ndarray | None = None  # refined self values at the last q
         self.n_obstacle_pairs = len(obstacle_pairs)
         self.weights = self._sweep_weights()
+
+    @cached_property
+    def _exact(self) -> pin.GeometryModel:
+        """The self pairs on the cylinders themselves (built when first refined)."""
+        exact = pin.GeometryModel()
+        for shape in self._shapes:
+            exact.addGeometryObject(shape)
+        for a, b in self._self_pairs:
+            exact.addCollisionPair(pin.CollisionPair(a, b))
+        return exact
+
+    @cached_property
+    def _exact_data(self) -> pin.GeometryData:
+        return pin.GeometryData(self._exact)
 
     def _robot_shapes(self) -> tuple[list[pin.GeometryObject], list[Body]]:
         """The modules' URDF collision cylinders, then the TCP sphere, as geometry objects
