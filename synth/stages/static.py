@@ -76,12 +76,13 @@ SEARCH_ROUNDS = 2
 BUDGET = HoldingBudget()
 """The batched load-aware search's budget per overloaded target (position targets)."""
 KEEP_SEPARATION = 0.05
-"""Holding configurations the search keeps (up to ``max_solutions``) differ by more than this
-in some joint [rad | m], so that the path stage gets different pairs to try."""
+"""The holding configurations kept from the search round that found the first (up to
+``max_solutions``) differ by more than this in some joint [rad | m], so that the path stage
+gets different pairs to try."""
 RELIEF_AFTER = 2
 """Local minimax refinements (SLSQP, :mod:`synth.minimax`) from the least loaded configurations
 the batched search found..."""
-RELIEF_BELOW = 1.25
+RELIEF_BELOW = 1.05
 """... when the least loaded one's worst load ratio is at most this (the batched search's walks
 already lower the ratio locally; the refinement finishes near-misses at the limit)."""
 RELIEF_STEPS = 30
@@ -264,9 +265,7 @@ def search_holding_many(
             )
             for k in members
         ]
-        results = search_holding_batch(
-            targets, force, moment, settings, budget, want=settings.max_solutions
-        )
+        results = search_holding_batch(targets, force, moment, settings, budget)
         found.update(zip(members, results, strict=True))
     method = (
         f"{budget.seeds} seeds, {budget.rounds} rounds of {budget.elite} x {budget.walks} "
