@@ -196,17 +196,25 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--limit", type=int, default=0, help="first N rejections only (0: all)")
+    parser.add_argument("--reverse", action="store_true", help="last rejection first")
+    parser.add_argument("--tsv", type=str, default="", help="write one line per composition")
     args = parser.parse_args()
     rejected, seen, seconds = static_rejections(TASK)
     print(f"static stage: {seen} candidates, {len(rejected)} rejected, {seconds:.1f} s", flush=True)
+    if args.reverse:
+        rejected = rejected[::-1]
     if args.limit:
         rejected = rejected[: args.limit]
     jobs = [(name, label, args.starts, args.seed) for name, label in rejected]
     started = time.perf_counter()
     with multiprocessing.get_context("fork").Pool(args.workers) as pool:
         results = []
-        for result in pool.imap_unordered(census_one, jobs, chunksize=2):
+        for result in pool.imap(census_one, jobs, chunksize=2):
             results.append(result)
+            if args.tsv:
+                with open(args.tsv, "a", encoding="utf-8") as out:
+                    name, label, held, ratios, seconds = result
+                    out.write(f"{name}\t{label}\t{int(held)}\t{ratios}\t{seconds:.1f}\n")
             if len(results) % 50 == 0:
                 held = sum(r[2] for r in results)
                 elapsed = time.perf_counter() - started
