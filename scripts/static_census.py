@@ -213,13 +213,13 @@ def main() -> None:
             results.append(result)
             if args.tsv:
                 with open(args.tsv, "a", encoding="utf-8") as out:
-                    name, label, held, ratios, seconds = result
-                    out.write(f"{name}\t{label}\t{int(held)}\t{ratios}\t{seconds:.1f}\n")
+                    name, label, miss, ratios, seconds = result
+                    out.write(f"{name}\t{label}\t{int(miss)}\t{ratios}\t{seconds:.1f}\n")
             if len(results) % 50 == 0:
-                held = sum(r[2] for r in results)
+                holding = sum(r[2] for r in results)
                 elapsed = time.perf_counter() - started
                 print(
-                    f"  {len(results)} of {len(jobs)} done, {held} hold, {elapsed:.0f} s",
+                    f"  {len(results)} of {len(jobs)} done, {holding} hold, {elapsed:.0f} s",
                     flush=True,
                 )
     results.sort()
