@@ -76,9 +76,9 @@ SEARCH_ROUNDS = 2
 BUDGET = HoldingBudget()
 """The batched load-aware search's budget per overloaded target (position targets)."""
 KEEP_SEPARATION = 0.05
-"""The holding configurations kept from the search round that found the first (up to
-``max_solutions``) differ by more than this in some joint [rad | m], so that the path stage
-gets different pairs to try."""
+"""The search goes on until ``max_solutions`` configurations hold (or its budget ends); those
+kept differ by more than this in some joint [rad | m], so that the path stage gets different
+pairs to try."""
 RELIEF_AFTER = 2
 """Local minimax refinements (SLSQP, :mod:`synth.minimax`) from the least loaded configurations
 the batched search found..."""
@@ -265,7 +265,9 @@ def search_holding_many(
             )
             for k in members
         ]
-        results = search_holding_batch(targets, force, moment, settings, budget)
+        results = search_holding_batch(
+            targets, force, moment, settings, budget, want=settings.max_solutions
+        )
         found.update(zip(members, results, strict=True))
     method = (
         f"{budget.seeds} seeds, {budget.rounds} rounds of {budget.elite} x {budget.walks} "
