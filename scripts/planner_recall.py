@@ -95,7 +95,8 @@ def main() -> None:
     )
     rng = np.random.default_rng(args.seed)
     size = min(args.sample, len(rejected))
-    sample = [rejected[i] for i in sorted(rng.choice(len(rejected), size, replace=False))]
+    sample = [rejected[i] for i in rng.choice(len(rejected), size, replace=False)]  # any prefix
+    # of this order is itself a uniform sample (a run stopped early still measures something)
     reference = reference_task(task, args.factor, args.ik_factor)
     print(
         f"{len(rejected)} obstacles-stage rejections in {args.results}; retrying {size} "
@@ -105,11 +106,14 @@ def main() -> None:
     )
     started = time.perf_counter()
     jobs = [(reference, i, r) for i, r in enumerate(sample)]
+    outcomes = []
     with multiprocessing.get_context("fork").Pool(args.workers) as pool:
-        outcomes = pool.map(_retry, jobs, chunksize=1)
+        for outcome in pool.imap(_retry, jobs, chunksize=1):
+            name, ok, cpu, _ = outcome
+            outcomes.append(outcome)
+            verdict = "MISS: solved by the reference" if ok else "rejected by the reference too"
+            print(f"  {len(outcomes):4d} {name}: {verdict} ({cpu:.2f} s)", flush=True)
     misses = [(name, cpu) for name, ok, cpu, _ in outcomes if ok]
-    for name, cpu in misses:
-        print(f"  miss: {name} (solved by the reference in {cpu:.2f} s)")
     k, n = len(misses), len(outcomes)
     print(
         f"misses: {k} of {n} ({100 * k / n:.2f} %), exact 95 % upper bound "

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from synth.exceptions import MissingExtraError, ResultsError
+from synth.report import PLANNER_LABELS
 from synth.results import SURVIVORS, read_summary, read_survivor
 
 
@@ -91,9 +92,10 @@ def plot_paths(folder: Path | str, name: str, output: Path | str) -> None:
     robot = _robot(folder, name, summary)
     T = np.asarray(document["T_world_base"])
     planner = document.get("obstacles", {})
+    solved_by = str(planner.get("solved_by", "proposed")) if planner else ""
     panels = [
         (
-            "proposed planner" if planner else "obstacle-free path",
+            PLANNER_LABELS.get(solved_by, solved_by) if planner else "obstacle-free path",
             document["path"]["waypoints"],
             None,
         )
