@@ -18,6 +18,7 @@ The planners certify their paths between samples, so a violation here is a bug a
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from typing import Any, Literal
 
 import numpy as np
@@ -200,7 +201,9 @@ class ObstaclesStage(PerCandidateStage):
             return task.planner.cascade
         return (self.planner,)
 
-    def evaluate(self, candidates: Any, task: Task, context: Context) -> list[Verdict]:
+    def evaluate(
+        self, candidates: Sequence[Candidate], task: Task, context: Context
+    ) -> list[Verdict]:
         if any(p in LABELS for p in self.order(task)):
             load_ompl()  # one clear line when OMPL is missing, before any work
         return super().evaluate(candidates, task, context)
