@@ -13,7 +13,7 @@ import typer
 from typer.core import TyperGroup
 
 from synth.exceptions import SynthError
-from synth.limits import MAX_DOF, MAX_EXPORT
+from synth.limits import MAX_DOF, MAX_EXPORT, count_text
 
 if TYPE_CHECKING:
     from synth.composition import Enumeration
@@ -150,7 +150,8 @@ def export(
             ) from None
         if not 1 <= first <= last <= enumeration.size or last - first >= MAX_EXPORT:
             raise CompositionError(
-                f"--indices {indices!r}: give 1 <= K1 <= K2 <= {enumeration.size} (N for "
+                f"--indices {indices!r}: give 1 <= K1 <= K2 <= N = "
+                f"{count_text(enumeration.size)} (for "
                 f"DOF {min_dof} to {max_dof}), at most {MAX_EXPORT} at once"
             )
         chosen += [enumeration.at(k) for k in range(first, last + 1)]

@@ -2,8 +2,9 @@
 
 synth writes only into a folder it made (or an empty one) and deletes only its own files there:
 
-* ``.synth-results`` marks a folder synth created; a non-empty folder without it is refused,
-  so ``--out .`` or ``--out ''`` in a folder of one's own files never deletes anything;
+* ``.synth-results`` marks a folder synth created; a non-empty folder without it is refused
+  (unless it holds nothing but a summary, a store and survivor files: a folder of an earlier
+  synth), so ``--out .`` in a folder of one's own files never deletes anything;
 * ``.synth-lock`` is held with ``fcntl.flock`` while a run writes (the kernel releases it when
   the process dies), so a second run on the same folder is refused instead of interleaving;
 * files are written under a temporary name and renamed into place, the summary last; a stale
@@ -72,6 +73,19 @@ def atomic_write(path: Path, text: str) -> None:
         raise ResultsError(f"{path}: cannot write ({e.strerror})") from e
 
 
+def _only_synth_files(path: Path, entries: list[os.DirEntry[str]]) -> bool:
+    """True for a results folder of a synth from before the marker: nothing but its files."""
+    names = {e.name for e in entries}
+    if "summary.json" not in names or not names <= {*_OWN, "survivors"}:
+        return False
+    survivors = path / "survivors"
+    if survivors.is_symlink() or (survivors.exists() and not survivors.is_dir()):
+        return False
+    return not survivors.exists() or all(
+        _SURVIVOR_FILE.match(e.name) and e.is_file() for e in os.scandir(survivors)
+    )
+
+
 class ResultsFolder:
     """A results folder opened for writing by one run: checked, marked, locked and cleaned.
 
@@ -128,7 +142,7 @@ class ResultsFolder:
             entries = list(os.scandir(path))
         except OSError as e:
             raise ResultsError(f"{path}: cannot read the folder ({e.strerror})") from e
-        if entries:
+        if entries and not _only_synth_files(path, entries):
             raise ResultsError(
                 f"{path}: the folder is not empty and was not made by synth (no {MARKER}); "
                 "give a new or empty folder, synth deletes nothing of yours"

@@ -164,7 +164,7 @@ def check_task(task: Task) -> None:
         )
 
 
-def _count(n: int) -> str:
+def count_text(n: int) -> str:
     """A count for a message: exact below 10^9, else its order of magnitude."""
     return str(n) if n < 10**9 else f"about 10^{len(str(n)) - 1}"
 
@@ -198,8 +198,8 @@ def check_resources(task: Task, library: ModuleLibrary, total: int) -> None:
         raise TaskError(
             source,
             "dof.max",
-            f"gives {_count(total)} compositions with library {library.name!r}; synth runs at most "
-            f"{MAX_COMPOSITIONS} (about {MAX_COMPOSITIONS * _RECORD_BYTES / 2**30:.0f} GiB of "
+            f"gives {count_text(total)} compositions with library {library.name!r}; synth "
+            f"runs at most {MAX_COMPOSITIONS} (about {MAX_COMPOSITIONS * _RECORD_BYTES / 2**30:.0f} GiB of "
             "records); lower dof.max",
         )
     dof = task.max_dof + 1

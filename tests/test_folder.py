@@ -83,6 +83,20 @@ def test_rerun_keeps_other_files_and_removes_the_stale_summary_first(tmp_path, t
     assert (out / MARKER).is_file()
 
 
+def test_a_folder_of_an_earlier_synth_without_the_marker_is_reused(tmp_path, tiny):
+    old = tmp_path / "old"
+    (old / "survivors").mkdir(parents=True)
+    (old / "summary.json").write_text("{}")
+    (old / "compositions.sqlite").write_text("")
+    (old / "survivors" / "B-J1-L1-EE1.urdf").write_text("")
+    with ResultsFolder(old):
+        assert (old / MARKER).is_file() and not (old / "summary.json").exists()
+    (old / "survivors" / "notes.txt").write_text("mine")
+    (old / MARKER).unlink()
+    with pytest.raises(ResultsError, match="not made by synth"):
+        ResultsFolder(old).open()
+
+
 def test_a_second_run_on_the_same_folder_is_refused(tmp_path, tiny):
     task, library, _ = tiny
     out = tmp_path / "busy"
