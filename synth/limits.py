@@ -199,8 +199,8 @@ def check_resources(task: Task, library: ModuleLibrary, total: int) -> None:
             source,
             "dof.max",
             f"gives {count_text(total)} compositions with library {library.name!r}; synth "
-            f"runs at most {MAX_COMPOSITIONS} (about {MAX_COMPOSITIONS * _RECORD_BYTES / 2**30:.0f} GiB of "
-            "records); lower dof.max",
+            f"runs at most {MAX_COMPOSITIONS} (about "
+            f"{MAX_COMPOSITIONS * _RECORD_BYTES / 2**30:.0f} GiB of records); lower dof.max",
         )
     dof = task.max_dof + 1
     samples = task.steps * task.planner.check_factor
