@@ -153,23 +153,30 @@ class RecordStore:
         self.connection.close()
 
 
-def _connect(path: Path) -> tuple[Path, sqlite3.Connection]:
+def _connect(
+    path: Path, tables: tuple[str, ...] = ("compositions",)
+) -> tuple[Path, sqlite3.Connection]:
     """A read-only connection to a folder's store (or a store file), checked to be synth's.
 
     Raises:
         ResultsError: No store, or a file that is not a synth store (truncated, another
-            database, a store without the compositions and meta tables).
+            database, a store without the tables asked for).
     """
     db = path / DATABASE if path.is_dir() else path
     if not db.is_file():
         raise ResultsError(f"{db}: no record store; is {path} a synth results folder?")
     connection = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
     try:
-        tables = {
+        present = {
             row[0]
             for row in connection.execute("SELECT name FROM sqlite_master WHERE type='table'")
         }
-        missing = {"compositions", "meta", "files"} - tables
+        missing = set(tables) - present
+        if missing == {"meta", "files"}:
+            raise ResultsError(
+                f"{db}: has no meta and files tables (written by an earlier synth); "
+                "run again to check it"
+            )
         if missing:
             raise ResultsError(f"{db}: not a synth store (no {', '.join(sorted(missing))} table)")
     except sqlite3.DatabaseError as e:
@@ -199,7 +206,7 @@ def _record(db: Path, row: tuple[Any, ...]) -> Record:
 
 def read_meta(folder: Path | str) -> dict[str, Any]:
     """The run facts of a folder's store (``synth``, ``format``, ``task``, hashes)."""
-    db, connection = _connect(Path(folder))
+    db, connection = _connect(Path(folder), ("compositions", "meta", "files"))
     try:
         meta = {}
         for key, value in _rows(db, connection, "SELECT key, value FROM meta"):
@@ -214,7 +221,7 @@ def read_meta(folder: Path | str) -> dict[str, Any]:
 
 def read_file_hashes(folder: Path | str) -> dict[str, str]:
     """The sha256 of every file the run wrote, by path relative to the folder."""
-    db, connection = _connect(Path(folder))
+    db, connection = _connect(Path(folder), ("compositions", "meta", "files"))
     try:
         return dict(_rows(db, connection, "SELECT path, sha256 FROM files"))
     finally:

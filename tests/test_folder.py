@@ -129,7 +129,8 @@ def test_the_store_holds_meta_and_file_hashes(tiny):
     [
         ("truncate", "compositions.sqlite: not a synth store (database disk image is malformed)"),
         ("garbage", "compositions.sqlite: not a synth store (file is not a database)"),
-        ("other-db", "compositions.sqlite: not a synth store (no compositions, files, meta"),
+        ("other-db", "compositions.sqlite: not a synth store (no compositions"),
+        ("no-meta", "compositions.sqlite: has no meta and files tables"),
         ("summary-list", "summary.json: not a synth summary (a JSON object expected, got list)"),
         ("summary-key", "summary.json: task.dt: missing"),
         ("summary-type", "summary.json: survivors: must be list"),
@@ -150,6 +151,10 @@ def test_damaged_stores_and_summaries_are_one_line(tmp_path, tiny, damage, phras
     elif damage == "other-db":
         db.unlink()
         sqlite3.connect(db).execute("CREATE TABLE t (x)").connection.commit()
+    elif damage == "no-meta":
+        connection = sqlite3.connect(db)
+        connection.executescript("DROP TABLE meta; DROP TABLE files;")
+        connection.close()
     elif damage == "summary-list":
         summary_path.write_text("[]")
     elif damage == "summary-key":
@@ -162,7 +167,12 @@ def test_damaged_stores_and_summaries_are_one_line(tmp_path, tiny, damage, phras
         summary_path.write_bytes(b"\xff\xfe{}")
     name = json.loads(json.dumps(summary)).get("survivors", ["B"])
     name = name[0] if isinstance(name, list) and name else "B-J1-L1-EE1"
-    for command in (["explain", str(out), name], ["check", str(out)]):
+    if damage == "no-meta":  # a store of an earlier synth: explain reads it, check cannot
+        assert runner.invoke(app, ["explain", str(out), name]).exit_code == 0
+    commands = [["check", str(out)]]
+    if damage != "no-meta":
+        commands.append(["explain", str(out), name])
+    for command in commands:
         line = _one_error_line(runner.invoke(app, command))
         assert phrase in line, line
     if damage in ("truncate", "garbage", "other-db"):
