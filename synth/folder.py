@@ -187,7 +187,12 @@ class ResultsFolder:
             with contextlib.suppress(FileNotFoundError):
                 (self.path / name).unlink()
         survivors = self.path / "survivors"
-        if survivors.is_dir() and not survivors.is_symlink():
+        if survivors.is_symlink() or (survivors.exists() and not survivors.is_dir()):
+            raise ResultsError(
+                f"{survivors}: is not a folder of this results folder (a link or a file); "
+                "synth writes survivor files only into a real folder"
+            )
+        if survivors.is_dir():
             for entry in survivors.iterdir():
                 if _SURVIVOR_FILE.match(entry.name) and entry.is_file():
                     entry.unlink()

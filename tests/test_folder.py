@@ -97,6 +97,18 @@ def test_a_folder_of_an_earlier_synth_without_the_marker_is_reused(tmp_path, tin
         ResultsFolder(old).open()
 
 
+def test_a_survivors_link_out_of_the_folder_is_refused(tmp_path):
+    out, elsewhere = tmp_path / "r", tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "B-J1-L1-EE1.urdf").write_text("mine")
+    with ResultsFolder(out):
+        pass
+    (out / "survivors").symlink_to(elsewhere)
+    with pytest.raises(ResultsError, match="survivors: is not a folder of this results folder"):
+        ResultsFolder(out).open()
+    assert (elsewhere / "B-J1-L1-EE1.urdf").read_text() == "mine"
+
+
 def test_a_second_run_on_the_same_folder_is_refused(tmp_path, tiny):
     task, library, _ = tiny
     out = tmp_path / "busy"
