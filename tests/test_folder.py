@@ -83,6 +83,32 @@ def test_rerun_keeps_other_files_and_removes_the_stale_summary_first(tmp_path, t
     assert (out / MARKER).is_file()
 
 
+def test_a_folder_of_an_earlier_synth_without_the_marker_is_reused(tmp_path, tiny):
+    old = tmp_path / "old"
+    (old / "survivors").mkdir(parents=True)
+    (old / "summary.json").write_text("{}")
+    (old / "compositions.sqlite").write_text("")
+    (old / "survivors" / "B-J1-L1-EE1.urdf").write_text("")
+    with ResultsFolder(old):
+        assert (old / MARKER).is_file() and not (old / "summary.json").exists()
+    (old / "survivors" / "notes.txt").write_text("mine")
+    (old / MARKER).unlink()
+    with pytest.raises(ResultsError, match="not made by synth"):
+        ResultsFolder(old).open()
+
+
+def test_a_survivors_link_out_of_the_folder_is_refused(tmp_path):
+    out, elsewhere = tmp_path / "r", tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "B-J1-L1-EE1.urdf").write_text("mine")
+    with ResultsFolder(out):
+        pass
+    (out / "survivors").symlink_to(elsewhere)
+    with pytest.raises(ResultsError, match="survivors: is not a folder of this results folder"):
+        ResultsFolder(out).open()
+    assert (elsewhere / "B-J1-L1-EE1.urdf").read_text() == "mine"
+
+
 def test_a_second_run_on_the_same_folder_is_refused(tmp_path, tiny):
     task, library, _ = tiny
     out = tmp_path / "busy"
@@ -115,7 +141,8 @@ def test_the_store_holds_meta_and_file_hashes(tiny):
     [
         ("truncate", "compositions.sqlite: not a synth store (database disk image is malformed)"),
         ("garbage", "compositions.sqlite: not a synth store (file is not a database)"),
-        ("other-db", "compositions.sqlite: not a synth store (no compositions, files, meta"),
+        ("other-db", "compositions.sqlite: not a synth store (no compositions"),
+        ("no-meta", "compositions.sqlite: has no meta and files tables"),
         ("summary-list", "summary.json: not a synth summary (a JSON object expected, got list)"),
         ("summary-key", "summary.json: task.dt: missing"),
         ("summary-type", "summary.json: survivors: must be list"),
@@ -136,6 +163,10 @@ def test_damaged_stores_and_summaries_are_one_line(tmp_path, tiny, damage, phras
     elif damage == "other-db":
         db.unlink()
         sqlite3.connect(db).execute("CREATE TABLE t (x)").connection.commit()
+    elif damage == "no-meta":
+        connection = sqlite3.connect(db)
+        connection.executescript("DROP TABLE meta; DROP TABLE files;")
+        connection.close()
     elif damage == "summary-list":
         summary_path.write_text("[]")
     elif damage == "summary-key":
@@ -148,7 +179,12 @@ def test_damaged_stores_and_summaries_are_one_line(tmp_path, tiny, damage, phras
         summary_path.write_bytes(b"\xff\xfe{}")
     name = json.loads(json.dumps(summary)).get("survivors", ["B"])
     name = name[0] if isinstance(name, list) and name else "B-J1-L1-EE1"
-    for command in (["explain", str(out), name], ["check", str(out)]):
+    if damage == "no-meta":  # a store of an earlier synth: explain reads it, check cannot
+        assert runner.invoke(app, ["explain", str(out), name]).exit_code == 0
+    commands = [["check", str(out)]]
+    if damage != "no-meta":
+        commands.append(["explain", str(out), name])
+    for command in commands:
         line = _one_error_line(runner.invoke(app, command))
         assert phrase in line, line
     if damage in ("truncate", "garbage", "other-db"):
