@@ -22,9 +22,9 @@ A term that a composition does not have (no price on a module, a survivor withou
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
@@ -314,9 +314,8 @@ def missing_terms(modules: Iterable[ModuleSpec]) -> dict[str, list[str]]:
 # --------------------------------------------------------------------------- ranking
 
 
-@dataclass(frozen=True)
-class Ranked:
-    """One feasible composition in a ranking.
+class Ranked(NamedTuple):
+    """One feasible composition in a ranking (a named tuple: rankings hold 10^5 of them).
 
     Attributes:
         rank: 1 for the best.
@@ -327,7 +326,7 @@ class Ranked:
     """
 
     rank: int
-    index: int
+    index: int  # type: ignore[assignment]  # the index k, over tuple.index
     name: str
     terms: Mapping[str, float | None]
     key: tuple[float, ...]
@@ -382,6 +381,29 @@ class TermTable:
 _COLUMN = {name: i for i, name in enumerate(TERMS)}
 
 
+class TermRow(Mapping[str, "float | None"]):
+    """One composition's terms as a read-only mapping over a row of values in
+    :data:`TERMS` order (NaN reads as None); built without a dict per row."""
+
+    __slots__ = ("_values",)
+
+    def __init__(self, values: Sequence[float]):
+        self._values = values
+
+    def __getitem__(self, term: str) -> float | None:
+        value = self._values[_COLUMN[term]]
+        return None if value != value else value
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(TERMS)
+
+    def __len__(self) -> int:
+        return len(TERMS)
+
+    def __repr__(self) -> str:
+        return repr(dict(self))
+
+
 def rank(
     entries: Iterable[tuple[int, str, Mapping[str, float | None]]] | TermTable,
     objective: Objective,
@@ -400,7 +422,6 @@ def rank(
     order = np.lexsort((table.index, *reversed(columns)))  # the last key is the primary one
     if limit is not None:
         order = order[:limit]
-    names = tuple(TERMS)
     values = table.values[order].tolist()
     keys = np.stack(columns, axis=1)[order].tolist() if columns else [[]] * len(order)
     indices = table.index[order].tolist()
@@ -409,7 +430,7 @@ def rank(
             position + 1,
             indices[position],
             table.names[row],
-            {n: (v if v == v else None) for n, v in zip(names, values[position], strict=True)},
+            TermRow(values[position]),
             tuple(keys[position]),
         )
         for position, row in enumerate(order.tolist())
