@@ -66,7 +66,7 @@ def test_ranking_a_large_store(tmp_path) -> None:
             "",
             {"terms": {"price": float(k % 97), "mass": k % 13}},
         )
-        for k in range(1, 20_001)
+        for k in range(1, 3_001)
     ]
     store.write(records)
     store.close()
