@@ -13,8 +13,10 @@ The path is sampled at the task's dt (t = 0, dt, ..., 1); in the base frame:
   the work of the holding torques, trapezoidal, with no recovery of negative work;
 * ``manipulability``: ``min`` over the start and the goal of ``sqrt(det(J_v J_v^T))``
   (Yoshikawa's measure of the position Jacobian);
-* ``clearance``: the smallest signed distance of any collision pair along the path [m], from
-  the obstacle stage's fine re-check when the record has it, else from Coal at the samples.
+* ``clearance``: the smallest signed distance between the robot and an obstacle along the
+  path [m] (Coal, at the samples; None without obstacles). The distances between the robot's
+  own bodies are left out: on chains of the paper's modules their minimum is a constant of the
+  geometry (0.05 m for most survivors), which would say nothing about the task.
 
 The payload torques and the TCP come from the batched chain kinematics in one call for all
 samples; the Jacobians at the ends from Pinocchio.
@@ -60,7 +62,7 @@ def verdict_terms(
         robot: The composition's robot.
         task: The task.
         path: The final path (the obstacle planner's, else the obstacle-free one).
-        data: The record's data (for the fine re-check's clearance, when there is one).
+        data: The record's data (unused by the terms so far; for terms from the stages).
     """
     _, Q = path.sample(task.dt)
     tau = fine_torques(robot, task, Q)
@@ -68,9 +70,10 @@ def verdict_terms(
     dq = np.diff(Q, axis=0)
     energy = float(np.abs(0.5 * (tau[1:] + tau[:-1]) * dq).sum())
     tcp = tcp_positions(robot, Q)
-    clearance = _recorded_clearance(data)
-    if clearance is None and task.obstacles:
-        clearance = float(collision_model(robot, task).closest_along(Q).min())
+    clearance = None
+    if task.obstacles:
+        distances, _ = collision_model(robot, task).clearances_along(Q)
+        clearance = float(distances[:, 0].min())
     return {
         "peak_torque": float(ratio.max()),
         "margin_start": float(1.0 - ratio[0]),
@@ -81,15 +84,6 @@ def verdict_terms(
         "manipulability": min(manipulability(robot, Q[0]), manipulability(robot, Q[-1])),
         "clearance": clearance,
     }
-
-
-def _recorded_clearance(data: Mapping[str, Any]) -> float | None:
-    entry = data.get("obstacles")
-    if isinstance(entry, Mapping):
-        check = entry.get("fine_check")
-        if isinstance(check, Mapping) and check.get("min_clearance") is not None:
-            return float(check["min_clearance"])
-    return None
 
 
 def survivor_terms(

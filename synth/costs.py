@@ -122,7 +122,7 @@ TERMS: dict[str, Term] = {
             "max",
             "verdict",
             "m",
-            "smallest distance to an obstacle or between bodies along the path",
+            "smallest distance between the robot and an obstacle along the path",
             -_INF,
         ),
     )

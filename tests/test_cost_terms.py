@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from synth.collision import CollisionModel
 from synth.composition import Enumeration
 from synth.path import JointPath
 from synth.robot import Robot
+from synth.stages.obstacles import task_obstacles
 from synth.synthesis import SynthesisResult
 
 
@@ -49,6 +51,11 @@ def test_terms_match_independent_computations(ranked_run: SynthesisResult) -> No
         ]
         assert np.isclose(terms["manipulability"], min(measures), rtol=1e-5)
         fine_check = record.data["obstacles"]["fine_check"]
-        assert terms["clearance"] == fine_check["min_clearance"] > 0
+        # obstacle pairs only, pair by pair (the term takes Coal's closest obstacle pair)
+        collisions = CollisionModel(robot, task_obstacles(task))
+        world = [i for i, (_, other) in enumerate(collisions.pairs) if other >= 0]
+        nearest = min(collisions.distances(q)[world].min() for q in Q)
+        assert np.isclose(terms["clearance"], nearest, atol=1e-12)
+        assert terms["clearance"] >= fine_check["min_clearance"] - 1e-9 and nearest > 0
         assert terms["peak_torque"] <= fine_check["peak_torque_ratio"] + 1e-12
         assert terms["price"] == sum(m.price for m in enumeration.at(record.index).modules)
