@@ -195,6 +195,7 @@ def task(
     typer.echo(
         f"  dt {t.dt:g}, DOF {t.min_dof}..{t.max_dof}, planner {t.planner.method}, seed {t.seed}"
     )
+    typer.echo(f"  objective {t.objective.text()}")
 
 
 @app.command()
