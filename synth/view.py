@@ -135,9 +135,8 @@ class Viewer:
     def _draw_world(self) -> None:
         scene, world = self.server.scene, self.world
         scene.set_up_direction("+z")
-        # No environment map (an HDRI image to load) and no shadows: software WebGL, as on a
-        # machine without a GPU, then draws the first frame in a fraction of the time.
-        scene.configure_environment_map(None)
+        # No shadows: software WebGL (a machine without a GPU) draws a frame faster. The
+        # environment map stays: the URDF's materials are lit by it.
         scene.configure_default_lights(enabled=True, cast_shadow=False)
         lower, upper = world.extent()
         size = float(max(2.0, 2 * np.ceil(np.abs(np.concatenate([lower, upper])).max() + 0.5)))

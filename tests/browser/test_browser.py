@@ -272,8 +272,8 @@ def test_view_shows_a_rejection(browser, small_results, shots):
         _dismiss_notifications(page)
         time.sleep(0.7)
         shot = page.screenshot()
-        assert _red_pixels(shot) > 200, "the bodies at fault are not drawn in red"
         _save(shots, "view_rejected.png", shot)
+        assert _red_pixels(shot) > 200, "the bodies at fault are not drawn in red"
     finally:
         page.close()
         view.stop()
