@@ -42,9 +42,9 @@ if CHROMIUM is None:
         allow_module_level=True,
     )
 FIRST_FRAME_TARGET = 3.0
-"""Seconds from starting ``synth view`` to its first drawn frame, measured by polling screenshots
-of the canvas (an upper bound: a screenshot waits for the compositor); checked unless the
-machine's load is above 1.5 per core, when software WebGL competes for the cores."""
+"""Seconds from starting ``synth view`` to its first drawn frame (``FIRST_FRAME_PROBE``, in the
+page); checked unless the machine's load is above 1.5 per core, when software WebGL competes
+for the cores."""
 
 
 @pytest.fixture(scope="module")
@@ -162,7 +162,7 @@ class _View:
     def __init__(self, folder: Path, *names: str):
         self.port = _free_port()
         command = "from synth.cli import main; main()"
-        self.started = time.perf_counter()
+        self.started = time.time()
         self.process = subprocess.Popen(
             [sys.executable, "-c", command, "view", str(folder), *names, "--port", str(self.port)],
             stdout=subprocess.DEVNULL,
@@ -212,6 +212,42 @@ def _first_frame(page: Any, timeout: float = 30.0) -> bytes:
     raise AssertionError("synth view's canvas stayed blank")
 
 
+FIRST_FRAME_PROBE = """
+(() => {
+  // WebGL canvases keep their pixels, so that a probe can read them between frames.
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  HTMLCanvasElement.prototype.getContext = function (type, attributes) {
+    if (type === "webgl" || type === "webgl2")
+      attributes = Object.assign({}, attributes, { preserveDrawingBuffer: true });
+    return getContext.call(this, type, attributes);
+  };
+  window.__firstFrame = null;
+  const probe = document.createElement("canvas");
+  probe.width = probe.height = 64;
+  const poll = () => {
+    let big = null;
+    for (const c of document.querySelectorAll("canvas"))
+      if (!big || c.width * c.height > big.width * big.height) big = c;
+    if (big && big.width > 100) {
+      const g = probe.getContext("2d");
+      g.clearRect(0, 0, 64, 64);
+      g.drawImage(big, 0, 0, 64, 64);
+      const d = g.getImageData(0, 0, 64, 64).data;
+      let differ = 0;
+      for (let i = 0; i < d.length; i += 4)
+        if (Math.abs(d[i] - d[0]) + Math.abs(d[i + 1] - d[1]) + Math.abs(d[i + 2] - d[2]) > 30)
+          differ++;
+      if (differ > 0.02 * 64 * 64) { window.__firstFrame = Date.now(); return; }
+    }
+    setTimeout(poll, 20);
+  };
+  setTimeout(poll, 20);
+})();
+"""
+"""Records (Date.now(), ms) when the largest canvas first shows something: more than 2 % of
+its pixels (scaled to 64 x 64) differ from its corner's colour."""
+
+
 def _dismiss_notifications(page: Any) -> None:
     for button in page.locator(".mantine-Notification-closeButton").all():
         button.click()
@@ -219,11 +255,13 @@ def _dismiss_notifications(page: Any) -> None:
 
 def test_view_first_frame_survivors_and_slider(browser, small_results, shots):
     page = browser.new_page(viewport={"width": 1000, "height": 700})
+    page.add_init_script(FIRST_FRAME_PROBE)
     view = _View(small_results)
     try:
         page.goto(view.url)
         _first_frame(page)
-        seconds = time.perf_counter() - view.started
+        page.wait_for_function("window.__firstFrame !== null", timeout=30_000)
+        seconds = page.evaluate("window.__firstFrame") / 1000.0 - view.started
         print(f"synth view: first frame {seconds:.2f} s after start")
         page.wait_for_selector("text=closest pair", timeout=20_000)
         _dismiss_notifications(page)
