@@ -197,12 +197,14 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--limit", type=int, default=0, help="first N rejections only (0: all)")
     parser.add_argument("--reverse", action="store_true", help="last rejection first")
+    parser.add_argument("--skip", type=int, default=0, help="skip the first N rejections")
     parser.add_argument("--tsv", type=str, default="", help="write one line per composition")
     args = parser.parse_args()
     rejected, seen, seconds = static_rejections(TASK)
     print(f"static stage: {seen} candidates, {len(rejected)} rejected, {seconds:.1f} s", flush=True)
     if args.reverse:
         rejected = rejected[::-1]
+    rejected = rejected[args.skip :]
     if args.limit:
         rejected = rejected[: args.limit]
     jobs = [(name, label, args.starts, args.seed) for name, label in rejected]
