@@ -221,15 +221,16 @@ def explain_record(folder: Path | str, name: str) -> str:
             lines.append(f"  {len(record.data[key])} IK solution(s) at the {key[2:]}")
     for stage in ("obstacles", "obstacles:rrt"):
         entry = record.data.get(stage)
-        if isinstance(entry, dict) and entry.get("steps") and entry.get("planner") == "cascade":
-            lines.append(f"  {stage}: cascade of {len(entry['steps'])} step(s)")
+        cascade = isinstance(entry, dict) and entry.get("planner") == "cascade"
+        if isinstance(entry, dict) and cascade:
+            lines.append(f"  {stage}: cascade of {len(entry.get('steps', []))} step(s)")
             lines.extend(_cascade_step(i, step) for i, step in enumerate(entry["steps"], 1))
         if isinstance(entry, dict) and "path_length" in entry:
             lines.append(
                 f"  {stage}: path {entry['path_length']:.3f} m, turning "
                 f"{entry['turning']:.2f} rad, {entry.get('seconds', 0):.3f} s"
             )
-        elif isinstance(entry, dict) and entry.get("reason"):
+        elif isinstance(entry, dict) and entry.get("reason") and not cascade:
             lines.append(f"  {stage}: {entry['reason']}")
     return "\n".join(lines)
 
