@@ -20,7 +20,6 @@ from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
-from scipy.optimize import minimize
 
 from synth.ik import IKSettings, Target, solve_from
 from synth.robot import Robot
@@ -84,6 +83,8 @@ def minimise_peak_ratio(
     q0 = np.clip(np.asarray(q0, dtype=float), robot.lower, robot.upper)
     x0 = np.concatenate([q0, [float(np.max(np.abs(ratios(q0))))]])
     bounds = [(lo, hi) for lo, hi in zip(robot.lower, robot.upper, strict=True)] + [(0.0, None)]
+    from scipy.optimize import minimize  # 0.4 s to import: only when the stage needs it
+
     result = minimize(
         lambda x: x[n],
         x0,
