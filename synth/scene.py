@@ -303,37 +303,6 @@ def _library(summary: Mapping[str, Any]) -> Any:
         raise ResultsError(f"summary.json: library.path {path!r} cannot be loaded ({e})") from e
 
 
-def segment_closest_points(
-    p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Closest points (c1, c2), each (M, 3), of segments p1-q1 and p2-q2 (each (M, 3),
-    possibly points); Ericson, Real-Time Collision Detection, Sec. 5.1.9 [m]."""
-    eps = 1e-12
-    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-    a, e, f = np.sum(d1 * d1, 1), np.sum(d2 * d2, 1), np.sum(d2 * r, 1)
-    c, b = np.sum(d1 * r, 1), np.sum(d1 * d2, 1)
-    safe_a, safe_e = np.maximum(a, eps), np.maximum(e, eps)
-    denom = a * e - b * b
-    s = np.where(
-        denom > eps, np.clip((b * f - c * e) / np.where(denom > eps, denom, 1.0), 0, 1), 0.0
-    )
-    t = (b * s + f) / safe_e
-    s = np.where(
-        t < 0, np.clip(-c / safe_a, 0, 1), np.where(t > 1, np.clip((b - c) / safe_a, 0, 1), s)
-    )
-    t = np.clip(t, 0, 1)
-    point2 = e <= eps
-    s = np.where(point2, np.clip(-c / safe_a, 0, 1), s)
-    t = np.where(point2, 0.0, t)
-    point1 = a <= eps
-    s = np.where(point1, 0.0, s)
-    t = np.where(point1, np.where(point2, 0.0, np.clip(f / safe_e, 0, 1)), t)
-    return p1 + d1 * s[:, None], p2 + d2 * t[:, None]
-
-
-# ------------------------------------------------------------------ results folder contents
-
-
 def ranked_survivors(summary: Mapping[str, Any]) -> list[dict[str, Any]]:
     """The survivors best first, as ``{"name": ..., "rank": ..., <cost terms>}`` rows.
 

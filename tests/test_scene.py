@@ -13,23 +13,8 @@ from synth.scene import (
     World,
     failure,
     ranked_survivors,
-    segment_closest_points,
     stored_paths,
 )
-
-
-def test_segment_closest_points_against_dense_sampling():
-    rng = np.random.default_rng(7)
-    p1, q1, p2, q2 = (rng.normal(size=(200, 3)) for _ in range(4))
-    q2[:50] = p2[:50]  # some segments are points
-    c1, c2 = segment_closest_points(p1, q1, p2, q2)
-    s = np.linspace(0, 1, 201)
-    for k in range(0, 200, 13):
-        a = p1[k] + s[:, None] * (q1[k] - p1[k])
-        b = p2[k] + s[:, None] * (q2[k] - p2[k])
-        brute = np.linalg.norm(a[:, None] - b[None], axis=2).min()
-        found = np.linalg.norm(c1[k] - c2[k])
-        assert found <= brute + 1e-12 and brute - found < 5e-3
 
 
 def test_motion_matches_pinocchio_and_coal(small_results):
