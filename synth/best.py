@@ -418,7 +418,7 @@ def synthesize_best(
 ) -> SynthesisResult:
     """``synthesize(..., best=k)``: the search of :func:`search_best` on the task's objective,
     as a synthesis result (its records are the decided compositions') and results folder."""
-    from synth.synthesis import SynthesisResult, _open_store, write_results
+    from synth.synthesis import SynthesisResult, _open_store, finish_results
 
     enumeration = Enumeration(library, task.min_dof, task.max_dof)
     SearchPlan.of(task.objective, task.source)  # a bad objective fails before any work
@@ -464,9 +464,4 @@ def synthesize_best(
         folder,
         report,
     )
-    if folder and store:
-        try:
-            write_results(result, folder, store)
-        finally:
-            store.close()
-    return result
+    return finish_results(result, folder, store)

@@ -284,6 +284,13 @@ def _run_funnel(
     result = SynthesisResult(
         task, library, total, tuple(summaries), records, workers, interrupted, folder
     )
+    return finish_results(result, folder, store)
+
+
+def finish_results(
+    result: SynthesisResult, folder: Path | None, store: RecordStore | None
+) -> SynthesisResult:
+    """Write the results folder of a finished (or interrupted) run and close its store."""
     if folder and store:
         try:
             write_results(result, folder, store)
