@@ -17,7 +17,7 @@ from synth.stages.obstacles import ObstaclesStage, collision_model, verify_path
 from synth.stages.path import PathStage, check_path
 from synth.stages.static import holds_payload
 from synth.task import Sphere, Task, Waypoint
-from tests.utils import small_task
+from tests.utils import small_task, without_seconds
 
 NAME = "B-J1-L3-J1-L3-J1-L1-EE1"
 Q_START = np.array([-2.731, 2.105, -0.743, -1.096])
@@ -48,14 +48,6 @@ def _post(robot: Robot) -> Sphere:
 
 def _evaluate(task: Task, candidate: Candidate, planner: str = "cascade"):
     return ObstaclesStage(planner).evaluate([candidate], task, Context())[0]  # type: ignore[arg-type]
-
-
-def _without_seconds(value):
-    if isinstance(value, dict):
-        return {k: _without_seconds(v) for k, v in value.items() if k != "seconds"}
-    if isinstance(value, list):
-        return [_without_seconds(v) for v in value]
-    return value
 
 
 def test_cascade_solves_a_link_collision_the_proposed_planner_rejects(library):
@@ -132,7 +124,7 @@ def test_cascade_is_deterministic(library):
     robot, task, candidate = _scene(library, [_post(robot)], cascade=("rrtconnect",))
     a, b = _evaluate(task, candidate), _evaluate(task, candidate)
     assert a.passed and b.passed
-    assert _without_seconds(a.candidate.data) == _without_seconds(b.candidate.data)
+    assert without_seconds(a.candidate.data) == without_seconds(b.candidate.data)
     other = replace(task, seed=task.seed + 1)
     c = _evaluate(other, candidate)
     assert c.candidate.path.waypoints.tolist() != a.candidate.path.waypoints.tolist()

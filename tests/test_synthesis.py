@@ -10,7 +10,7 @@ import pytest
 from synth.library import load_library
 from synth.results import read_records, read_summary
 from synth.synthesis import synthesize
-from tests.utils import small_task
+from tests.utils import small_task, without_seconds
 
 
 @pytest.fixture(scope="module")
@@ -50,15 +50,7 @@ def test_identical_with_one_and_two_workers(runs):
         assert a == b
         for stage in ("obstacles", "obstacles:rrt"):
             if stage in record.data:
-                assert _without_seconds(record.data[stage]) == _without_seconds(other.data[stage])
-
-
-def _without_seconds(value):
-    if isinstance(value, dict):
-        return {k: _without_seconds(v) for k, v in value.items() if k != "seconds"}
-    if isinstance(value, list):
-        return [_without_seconds(v) for v in value]
-    return value
+                assert without_seconds(record.data[stage]) == without_seconds(other.data[stage])
 
 
 def test_every_rejection_has_a_reason_naming_its_stage(runs):

@@ -84,3 +84,12 @@ def write_module(folder: Path, name: str, text: str) -> Path:
     path = folder / f"{name}.xml"
     path.write_text(text, encoding="utf-8")
     return path
+
+
+def without_seconds(value):
+    """A record's data without its wall times (``seconds``), which differ run to run."""
+    if isinstance(value, dict):
+        return {k: without_seconds(v) for k, v in value.items() if k != "seconds"}
+    if isinstance(value, list):
+        return [without_seconds(v) for v in value]
+    return value
