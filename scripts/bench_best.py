@@ -23,12 +23,12 @@ from typing import Any
 
 import numpy as np
 
-from synth.costs import TERMS, Objective
-from synth.library import load_library
-from synth.ranking_store import rank_store
-from synth.results import Record, RecordStore
-from synth.synthesis import synthesize
-from synth.task import Task
+from synth.funnel.synthesis import synthesize
+from synth.io.ranking_store import rank_store
+from synth.io.results import Record, RecordStore
+from synth.model.costs import TERMS, Objective
+from synth.model.library import load_library
+from synth.model.task import Task
 
 OBJECTIVES = {"price": Objective.by("price"), "modules": Objective.by("modules")}
 

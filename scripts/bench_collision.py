@@ -21,13 +21,13 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from synth.collision import REFINE, SELF_MARGIN
-from synth.composition import parse_composition
-from synth.distances import point_cylinder, separation_bound
-from synth.library import load_library
-from synth.robot import Robot
-from synth.stages.obstacles import collision_model
-from synth.task import Task
+from synth.funnel.obstacles import collision_model
+from synth.model.composition import parse_composition
+from synth.model.library import load_library
+from synth.model.task import Task
+from synth.physics.collision import REFINE, SELF_MARGIN
+from synth.physics.distances import point_cylinder, separation_bound
+from synth.physics.robot import Robot
 
 
 def _pose(rng: np.random.Generator) -> np.ndarray:

@@ -17,10 +17,10 @@ import time
 import pinocchio as pin
 import yourdfpy
 
-from synth.assembly import assemble_urdf
-from synth.composition import Enumeration
-from synth.library import load_library
-from synth.robot import Robot
+from synth.model.assembly import assemble_urdf
+from synth.model.composition import Enumeration
+from synth.model.library import load_library
+from synth.physics.robot import Robot
 
 
 def main() -> None:

@@ -15,17 +15,17 @@ import os
 import time
 from dataclasses import replace
 
-from synth.executor import default_workers
-from synth.library import load_library
-from synth.report import (
+from synth.funnel.executor import default_workers
+from synth.funnel.synthesis import SynthesisResult, synthesize
+from synth.io.report import (
     PAPER_TABLE_II,
     planner_comparison,
     planner_table,
     planner_tally,
     table_ii,
 )
-from synth.synthesis import SynthesisResult, synthesize
-from synth.task import Task
+from synth.model.library import load_library
+from synth.model.task import Task
 
 
 def rates(result: SynthesisResult) -> str:

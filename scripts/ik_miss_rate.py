@@ -15,13 +15,13 @@ import time
 import numpy as np
 from scipy.stats import beta
 
-from synth.composition import Enumeration
-from synth.ik import draw_seeds, solve
-from synth.library import load_library
-from synth.robot import Robot
-from synth.stages import Candidate, Context, KinematicsStage, ReachStage, StaticStage
-from synth.stages.static import holds_payload
-from synth.task import Task
+from synth.funnel import Candidate, Context, KinematicsStage, ReachStage, StaticStage
+from synth.model.composition import Enumeration
+from synth.model.library import load_library
+from synth.model.task import Task
+from synth.physics.ik import draw_seeds, solve
+from synth.physics.robot import Robot
+from synth.physics.torques import holds_payload
 
 
 def main() -> None:

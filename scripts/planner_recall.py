@@ -19,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from synth.composition import Enumeration
-from synth.library import load_library
-from synth.path import JointPath
-from synth.results import Record, read_records
-from synth.stages.base import Candidate, Context
-from synth.stages.obstacles import ObstaclesStage
-from synth.task import Task
+from synth.funnel.obstacles import ObstaclesStage
+from synth.funnel.stage import Candidate, Context
+from synth.io.results import Record, read_records
+from synth.model.composition import Enumeration
+from synth.model.library import load_library
+from synth.model.task import Task
+from synth.physics.path import JointPath
 
 
 def clopper_pearson_upper(k: int, n: int, level: float = 0.95) -> float:

@@ -3,7 +3,7 @@ hold the payload at both targets after all?
 
 Runs the funnel to the static stage, then, for EVERY static rejection, an exhaustive
 load-aware search independent of the stage's own: from ``--starts`` uniform random
-configurations per target, the Pinocchio IK (:func:`synth.ik.solve_from`, not the stage's
+configurations per target, the Pinocchio IK (:func:`synth.physics.ik.solve_from`, not the stage's
 batched screen) brings the TCP onto the target, then SLSQP
 minimises the worst load ratio t = max_i |tau_i| / tau_max_i subject to the TCP on the target
 and the joint limits. The torques come from Pinocchio's RNEA (``computeStaticTorque`` with the
@@ -31,12 +31,13 @@ import yourdfpy
 from scipy.optimize import minimize
 from scipy.stats import beta
 
-from synth.composition import Enumeration
-from synth.ik import Target, solve_from
-from synth.library import load_library
-from synth.robot import Robot
-from synth.stages import Candidate, Context, KinematicsStage, ReachStage, StaticStage
-from synth.task import Task
+from synth.funnel import Candidate, Context, KinematicsStage, ReachStage, StaticStage
+from synth.model.composition import Enumeration
+from synth.model.library import load_library
+from synth.model.targets import Target
+from synth.model.task import Task
+from synth.physics.ik import solve_from
+from synth.physics.robot import Robot
 
 TASK = Task.default()
 

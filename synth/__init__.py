@@ -1,11 +1,6 @@
 """synth: task-driven configuration synthesis of modular robot manipulators."""
 
 from synth._version import __version__
-from synth.assembly import assemble_urdf
-from synth.best import SearchReport
-from synth.collision import CollisionModel, Contact, Obstacle
-from synth.composition import Composition, Enumeration, count_compositions, parse_composition
-from synth.costs import Objective, Ranked, Term
 from synth.exceptions import (
     CompositionError,
     LibraryError,
@@ -18,16 +13,21 @@ from synth.exceptions import (
     TaskError,
     VerificationError,
 )
-from synth.ik import IKSettings, Target
-from synth.library import ModuleLibrary, load_library
-from synth.module import JointSpec, ModuleSpec, parse_module
-from synth.path import JointPath
-from synth.ranking import rank_results
-from synth.recheck import RecheckReport, recheck_results
-from synth.results import Record, StageSummary, read_records, read_summary
-from synth.robot import Robot
-from synth.synthesis import SynthesisResult, funnel_stages, synthesize
-from synth.task import PlannerSettings, Sphere, Task, Waypoint
+from synth.funnel.best import SearchReport
+from synth.funnel.synthesis import SynthesisResult, funnel_stages, synthesize
+from synth.io.ranking import rank_results
+from synth.io.recheck import RecheckReport, recheck_results
+from synth.io.results import Record, StageSummary, read_records, read_summary
+from synth.model.assembly import assemble_urdf
+from synth.model.composition import Composition, Enumeration, count_compositions, parse_composition
+from synth.model.costs import Objective, Ranked, Term
+from synth.model.library import ModuleLibrary, load_library
+from synth.model.module import JointSpec, ModuleSpec, parse_module
+from synth.model.targets import IKSettings, Target
+from synth.model.task import PlannerSettings, Sphere, Task, Waypoint
+from synth.physics.collision import CollisionModel, Contact, Obstacle
+from synth.physics.path import JointPath
+from synth.physics.robot import Robot
 
 __all__ = [
     "CollisionModel",

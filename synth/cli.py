@@ -13,11 +13,11 @@ import typer
 from typer.core import TyperGroup
 
 from synth.exceptions import SynthError
-from synth.limits import MAX_DOF, MAX_EXPORT, count_text
+from synth.model.limits import MAX_DOF, MAX_EXPORT, count_text
 
 if TYPE_CHECKING:
-    from synth.composition import Enumeration
-    from synth.library import ModuleLibrary
+    from synth.model.composition import Enumeration
+    from synth.model.library import ModuleLibrary
 
 
 class _Commands(TyperGroup):
@@ -58,13 +58,13 @@ MaxDof = Annotated[int, typer.Option("--max-dof", min=1, max=MAX_DOF, help="Larg
 
 
 def _library(path: Path | None) -> ModuleLibrary:
-    from synth.library import load_library
+    from synth.model.library import load_library
 
     return load_library(path)
 
 
 def _enumeration(library: Path | None, min_dof: int, max_dof: int) -> Enumeration:
-    from synth.composition import Enumeration
+    from synth.model.composition import Enumeration
 
     return Enumeration(_library(library), min_dof, max_dof)
 
@@ -72,7 +72,7 @@ def _enumeration(library: Path | None, min_dof: int, max_dof: int) -> Enumeratio
 @app.command()
 def modules(library: LibraryOption = None) -> None:
     """Show a library's modules, like the paper's Table I."""
-    from synth.library_table import module_table
+    from synth.io.library_table import module_table
 
     typer.echo(module_table(_library(library)))
 
@@ -80,7 +80,7 @@ def modules(library: LibraryOption = None) -> None:
 @app.command()
 def count(library: LibraryOption = None, min_dof: MinDof = 2, max_dof: MaxDof = 6) -> None:
     """Count the compositions per DOF and in total (eq. 2)."""
-    from synth.report import format_table
+    from synth.io.report import format_table
 
     enumeration = _enumeration(library, min_dof, max_dof)
     rows = [[str(dof), str(n)] for dof, n in enumeration.counts_by_dof().items()]
@@ -143,14 +143,14 @@ def export(
     ] = "urdf",
 ) -> None:
     """Write compositions as URDF (or MJCF) files."""
-    from synth.assembly import assemble_urdf
     from synth.exceptions import CompositionError
-    from synth.folder import write_file
+    from synth.io.folder import write_file
+    from synth.model.assembly import assemble_urdf
 
     if format not in ("urdf", "mjcf"):
         raise CompositionError(f"--format {format!r}: valid formats are urdf and mjcf")
     if format == "mjcf":
-        from synth.mjcf import export_mjcf as writer
+        from synth.io.mjcf import export_mjcf as writer
     else:
         writer = assemble_urdf
     suffix = ".xml" if format == "mjcf" else ".urdf"
@@ -207,8 +207,8 @@ def task(
     ] = None,
 ) -> None:
     """Check and show a task file, or write the built-in one out."""
-    from synth.folder import write_file
-    from synth.task import Task, default_task_text
+    from synth.io.folder import write_file
+    from synth.model.task import Task, default_task_text
 
     if write is not None:
         write_file(write, default_task_text())
@@ -277,10 +277,10 @@ def run(
     from dataclasses import replace
 
     from synth.exceptions import TaskError
-    from synth.progress import StageBars
-    from synth.report import table_ii
-    from synth.synthesis import synthesize
-    from synth.task import PLANNERS, Task
+    from synth.funnel.synthesis import synthesize
+    from synth.io.progress import StageBars
+    from synth.io.report import table_ii
+    from synth.model.task import PLANNERS, Task
 
     t = Task.load(task_file) if task_file else Task.default()
     if planner is not None:
@@ -296,7 +296,7 @@ def run(
         f"task {t.name!r}, library {lib.name!r}: {result.total} compositions, "
         f"{result.workers} worker(s)"
     )
-    from synth.report import planner_comparison, planner_table, planner_tally
+    from synth.io.report import planner_comparison, planner_table, planner_tally
 
     tally = planner_tally(result.records.values())
     paper = t.is_default() and best is None
@@ -319,7 +319,7 @@ def explain(
     name: Annotated[str, typer.Argument(help="Composition name.")],
 ) -> None:
     """Say what a run decided for one composition, and why."""
-    from synth.results import explain_record
+    from synth.io.results import explain_record
 
     typer.echo(explain_record(results, name))
 
@@ -333,8 +333,8 @@ def check(
     First the folder is compared with what the run wrote (store, hashes, samples, limits);
     any difference is listed and the re-check does not run on tampered data.
     """
-    from synth.integrity import verify_results
-    from synth.recheck import recheck_results
+    from synth.io.integrity import verify_results
+    from synth.io.recheck import recheck_results
 
     tampered = verify_results(results)
     for problem in tampered:
@@ -369,7 +369,7 @@ def plot(
     ),
 ) -> None:
     """Draw a survivor's paths like the paper's Fig. 4, or the funnel of stage counts."""
-    from synth.plot import plot_funnel, plot_paths
+    from synth.io.plot import plot_funnel, plot_paths
 
     if name is None:
         plot_funnel(results, output)
@@ -380,7 +380,7 @@ def plot(
 
 def _echo_ranking(result: Any, best: int | None) -> None:
     """The top of a run's ranking (5, or the K of --best) and, for --best, its proof."""
-    from synth.ranking import ranking_table
+    from synth.io.ranking import ranking_table
 
     objective = result.task.objective
     top = result.ranked(limit=best or 5)
@@ -407,7 +407,7 @@ def rank_command(
     limit: Annotated[int, typer.Option(min=0, help="Most compositions to show (0: all).")] = 20,
 ) -> None:
     """Rank a run's survivors by cost terms, from its record store (nothing is rerun)."""
-    from synth.ranking import rank_results, ranking_table
+    from synth.io.ranking import rank_results, ranking_table
 
     objective, ranked, currency = rank_results(results, by or (), limit or None)
     typer.echo(f"{len(ranked)} survivor(s) by {objective.text()}:")
@@ -432,7 +432,7 @@ def view(
     """Serve an interactive 3D view of the results in the browser (pip install '.[view]')."""
     import time
 
-    from synth.view import serve
+    from synth.io.view import serve
 
     viewer = serve(results, name, host=host, port=port)
     typer.echo(f"synth view: open http://{host}:{viewer.server.get_port()} (Ctrl-C stops)")
@@ -454,7 +454,7 @@ def report_command(
     ] = 10,
 ) -> None:
     """Write one self-contained HTML report: Table II, funnel, survivors, 3D playback."""
-    from synth.report_html import write_report
+    from synth.io.report_html import write_report
 
     path = write_report(results, output, best=best)
     typer.echo(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")

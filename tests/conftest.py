@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from synth.library import ModuleLibrary
+from synth.model.library import ModuleLibrary
 from tests.utils import paper_library
 
 
@@ -19,7 +19,7 @@ def ranked_run(tmp_path_factory: pytest.TempPathFactory, library: ModuleLibrary)
     4 DOF, 20 N, the proposed planner), with a results folder."""
     from dataclasses import replace
 
-    from synth.synthesis import synthesize
+    from synth.funnel.synthesis import synthesize
     from tests.utils import small_task
 
     task = small_task(**{"force = [0.0, 0.0, -80.0]": "force = [0.0, 0.0, -20.0]"})
@@ -32,7 +32,7 @@ def ranked_run(tmp_path_factory: pytest.TempPathFactory, library: ModuleLibrary)
 def small_results(tmp_path_factory: pytest.TempPathFactory):
     """A results folder of the small task (survivors with both planners' paths, rejections at
     every stage), for the scene, report and browser tests."""
-    from synth.synthesis import synthesize
+    from synth.funnel.synthesis import synthesize
     from tests.utils import small_library, small_task
 
     root = tmp_path_factory.mktemp("small_results")

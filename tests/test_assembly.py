@@ -9,9 +9,9 @@ import pinocchio as pin
 import yourdfpy
 from lxml import etree
 
-from synth.assembly import assemble_urdf
-from synth.composition import parse_composition
-from synth.robot import Robot
+from synth.model.assembly import assemble_urdf
+from synth.model.composition import parse_composition
+from synth.physics.robot import Robot
 from tests.utils import random_compositions, yourdfpy_tcp
 
 

@@ -7,13 +7,13 @@ from dataclasses import replace
 
 import pytest
 
-import synth.best
-from synth.best import ModuleOrder, SearchPlan
-from synth.composition import Enumeration
-from synth.costs import Objective, parse_objective
+import synth.funnel.best
 from synth.exceptions import TaskError
-from synth.library import ModuleLibrary
-from synth.synthesis import SynthesisResult, synthesize
+from synth.funnel.best import ModuleOrder, SearchPlan
+from synth.funnel.synthesis import SynthesisResult, synthesize
+from synth.model.composition import Enumeration
+from synth.model.costs import Objective, parse_objective
+from synth.model.library import ModuleLibrary
 
 OBJECTIVES = {
     "price": Objective.by("price"),
@@ -77,7 +77,7 @@ CASES = [("price", 1), ("price", 4), ("modules", 1), ("modules", 4), ("price, pa
 def test_best_k_equals_the_exhaustive_ranking(
     ranked_run: SynthesisResult, monkeypatch: pytest.MonkeyPatch, label: str, k: int
 ) -> None:
-    monkeypatch.setattr(synth.best, "FIRST_BATCH", 16)
+    monkeypatch.setattr(synth.funnel.best, "FIRST_BATCH", 16)
     objective = OBJECTIVES[label]
     full = ranked_run
     assert len(full.survivors) == 10
@@ -98,7 +98,7 @@ def test_best_k_equals_the_exhaustive_ranking(
 def test_best_k_beyond_the_survivors_decides_everything(
     ranked_run: SynthesisResult, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(synth.best, "FIRST_BATCH", 256)
+    monkeypatch.setattr(synth.funnel.best, "FIRST_BATCH", 256)
     task = replace(ranked_run.task, objective=OBJECTIVES["weighted"])
     best = synthesize(task, ranked_run.library, workers=1, best=12)
     assert best.search is not None and best.search.proven
@@ -111,7 +111,7 @@ def test_order_with_random_prices(tmp_path, seed: int) -> None:
     """Random integer prices (many ties, many orders of the slots' cheapest modules)."""
     import numpy as np
 
-    from synth.library import load_library
+    from synth.model.library import load_library
     from tests.utils import PAPER
 
     rng = np.random.default_rng(seed)

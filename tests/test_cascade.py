@@ -8,15 +8,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from synth.composition import parse_composition
 from synth.exceptions import MissingDependencyError
-from synth.path import JointPath
-from synth.robot import Robot
-from synth.stages.base import Candidate, Context
-from synth.stages.obstacles import ObstaclesStage, collision_model, verify_path
-from synth.stages.path import PathStage, check_path
-from synth.stages.static import holds_payload
-from synth.task import Sphere, Task, Waypoint
+from synth.funnel.obstacles import ObstaclesStage, collision_model, verify_path
+from synth.funnel.path import PathStage
+from synth.funnel.stage import Candidate, Context
+from synth.model.composition import parse_composition
+from synth.model.task import Sphere, Task, Waypoint
+from synth.physics.path import JointPath
+from synth.physics.robot import Robot
+from synth.physics.torques import check_path, holds_payload
 from tests.utils import small_task, without_seconds
 
 NAME = "B-J1-L3-J1-L3-J1-L1-EE1"

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth.chain import ChainBatch, ChainSpec
-from synth.robot import Robot
+from synth.physics.chain import ChainBatch, ChainSpec
+from synth.physics.robot import Robot
 from tests.utils import random_compositions
 
 

@@ -11,7 +11,7 @@ import yourdfpy
 from typer.testing import CliRunner
 
 from synth.cli import app
-from synth.results import read_summary
+from synth.io.results import read_summary
 from tests.utils import SMALL_TASK, small_library, yourdfpy_tcp
 
 runner = CliRunner()

@@ -7,14 +7,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from synth.collision import REFINE, SELF_MARGIN, CollisionModel, Obstacle
-from synth.composition import Enumeration, parse_composition
-from synth.distances import point_cylinder
-from synth.path import JointPath, sample_times
-from synth.recheck import UrdfKinematics
-from synth.robot import Robot
-from synth.robot import _quiet_stderr as _quiet
-from synth.task import Task
+from synth.io.recheck import UrdfKinematics
+from synth.model.composition import Enumeration, parse_composition
+from synth.model.task import Task
+from synth.physics.collision import REFINE, SELF_MARGIN, CollisionModel, Obstacle
+from synth.physics.distances import point_cylinder
+from synth.physics.path import JointPath, sample_times
+from synth.physics.robot import Robot
+from synth.physics.robot import _quiet_stderr as _quiet
 from tests.utils import random_compositions
 
 
@@ -187,7 +187,7 @@ def test_closest_along_is_the_smallest_pair_value(library):
 def test_ee2_housing_in_o2_is_detected(library):
     """Issue 7's case: at t = 0.5086 of its certified path, the EE2 housing cylinder of this
     survivor is 0.50 mm inside O2 while the TCP sphere is 5.2 mm clear."""
-    from synth.stages.obstacles import collision_model
+    from synth.funnel.obstacles import collision_model
 
     robot = Robot.from_composition(
         parse_composition("B-J1-L1-J1-L1-J1-L1-J1-L3-J2-L3-EE2", library)

@@ -9,9 +9,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from synth.composition import Enumeration, count_compositions, parse_composition
 from synth.exceptions import CompositionError
-from synth.library import load_library
+from synth.model.composition import Enumeration, count_compositions, parse_composition
+from synth.model.library import load_library
 from tests.utils import PAPER
 
 

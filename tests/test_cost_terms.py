@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth.collision import CollisionModel
-from synth.composition import Enumeration
-from synth.path import JointPath
-from synth.robot import Robot
-from synth.stages.obstacles import task_obstacles
-from synth.synthesis import SynthesisResult
+from synth.funnel.obstacles import task_obstacles
+from synth.funnel.synthesis import SynthesisResult
+from synth.model.composition import Enumeration
+from synth.physics.collision import CollisionModel
+from synth.physics.path import JointPath
+from synth.physics.robot import Robot
 
 
 def finite_difference_jacobian(robot: Robot, q: np.ndarray, h: float = 1e-6) -> np.ndarray:

@@ -6,7 +6,8 @@ import math
 
 import pytest
 
-from synth.costs import (
+from synth.exceptions import TaskError
+from synth.model.costs import (
     DEFAULT_OBJECTIVE,
     TERMS,
     Key,
@@ -15,8 +16,7 @@ from synth.costs import (
     parse_objective,
     rank,
 )
-from synth.exceptions import TaskError
-from synth.task import Task
+from synth.model.task import Task
 from tests.utils import paper_library, small_task
 
 

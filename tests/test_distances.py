@@ -6,8 +6,8 @@ import coal
 import numpy as np
 import pytest
 
-from synth.collision import SELF_MARGIN
-from synth.distances import point_cylinder, separation_bound
+from synth.physics.collision import SELF_MARGIN
+from synth.physics.distances import point_cylinder, separation_bound
 
 
 def _pose(rng: np.random.Generator) -> np.ndarray:

@@ -10,9 +10,9 @@ from typer.testing import CliRunner
 
 from synth.cli import app
 from synth.exceptions import ResultsError
-from synth.folder import LOCK, MARKER, ResultsFolder, library_hash, sha256_file, task_hash
-from synth.results import read_file_hashes, read_meta, read_records, read_summary
-from synth.synthesis import synthesize, task_dict
+from synth.funnel.synthesis import synthesize, task_dict
+from synth.io.folder import LOCK, MARKER, ResultsFolder, library_hash, sha256_file, task_hash
+from synth.io.results import read_file_hashes, read_meta, read_records, read_summary
 from tests.utils import small_library, small_task
 
 runner = CliRunner()

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synth.chain import ChainBatch, ChainSpec
-from synth.composition import parse_composition
-from synth.ik import IKSettings, Target, draw_seeds, seed_rng, solve, solve_batch, verify
-from synth.robot import Robot
+from synth.model.composition import parse_composition
+from synth.model.targets import IKSettings, Target
+from synth.physics.chain import ChainBatch, ChainSpec
+from synth.physics.ik import draw_seeds, seed_rng, solve, solve_batch, verify
+from synth.physics.robot import Robot
 from tests.utils import random_compositions
 
 SETTINGS = IKSettings()

@@ -10,8 +10,8 @@ import pytest
 from typer.testing import CliRunner
 
 from synth.cli import app
-from synth.integrity import differences, verify_results
-from synth.synthesis import synthesize
+from synth.funnel.synthesis import synthesize
+from synth.io.integrity import differences, verify_results
 from tests.utils import small_library, small_task
 
 runner = CliRunner()

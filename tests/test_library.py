@@ -7,7 +7,7 @@ import shutil
 import pytest
 
 from synth.exceptions import LibraryError, ModuleError
-from synth.library import load_library
+from synth.model.library import load_library
 from tests.utils import PAPER, small_library
 
 
@@ -63,7 +63,7 @@ def test_module_readme_table_is_generated_from_the_library(library):
     import importlib.util
     from pathlib import Path
 
-    from synth.library_table import module_table_markdown
+    from synth.io.library_table import module_table_markdown
 
     script = Path(__file__).resolve().parent.parent / "scripts" / "gen_module_table.py"
     spec = importlib.util.spec_from_file_location("gen_module_table", script)

@@ -6,12 +6,12 @@ import tomllib
 
 import pytest
 
-from synth import limits
-from synth.composition import Enumeration
 from synth.exceptions import TaskError
-from synth.limits import TASK_BOUNDS, check_resources, task_bound
-from synth.synthesis import synthesize
-from synth.task import Task, default_task_text
+from synth.funnel.synthesis import synthesize
+from synth.model import limits
+from synth.model.composition import Enumeration
+from synth.model.limits import TASK_BOUNDS, check_resources, task_bound
+from synth.model.task import Task, default_task_text
 from tests.fuzz.corpus import _leaves
 
 

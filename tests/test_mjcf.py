@@ -10,12 +10,12 @@ from typer.testing import CliRunner
 
 from synth.cli import app
 from synth.exceptions import MissingExtraError
-from synth.robot import Robot
+from synth.physics.robot import Robot
 from tests.utils import random_compositions
 
 mujoco = pytest.importorskip("mujoco")
 
-from synth.mjcf import export_mjcf  # noqa: E402
+from synth.io.mjcf import export_mjcf  # noqa: E402
 
 
 def _mujoco_tcp(model, data, robot: Robot, q: np.ndarray) -> np.ndarray:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from synth.exceptions import ModuleError
-from synth.module import parse_module
+from synth.model.module import parse_module
 from tests.utils import PAPER
 
 J1 = (PAPER / "J1.xml").read_text()

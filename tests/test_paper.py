@@ -6,12 +6,12 @@ from dataclasses import replace
 
 import pytest
 
-from synth.composition import Enumeration
-from synth.recheck import recheck_results
-from synth.stages import Context, ReachStage
-from synth.stages.base import Candidate
-from synth.synthesis import synthesize
-from synth.task import Task
+from synth.funnel import Context, ReachStage
+from synth.funnel.stage import Candidate
+from synth.funnel.synthesis import synthesize
+from synth.io.recheck import recheck_results
+from synth.model.composition import Enumeration
+from synth.model.task import Task
 
 
 def test_length_test_leaves_18576(library):

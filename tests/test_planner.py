@@ -6,14 +6,14 @@ from dataclasses import replace
 
 import numpy as np
 
-from synth.collision import CollisionModel, Obstacle
-from synth.composition import parse_composition
-from synth.path import JointPath
-from synth.planner import intermediate_points, plan_avoiding
-from synth.robot import Robot
-from synth.rrt import ts_rrt
-from synth.stages.obstacles import verify_path
-from synth.task import Waypoint
+from synth.funnel.obstacles import verify_path
+from synth.model.composition import parse_composition
+from synth.model.task import Waypoint
+from synth.physics.collision import CollisionModel, Obstacle
+from synth.physics.path import JointPath
+from synth.physics.robot import Robot
+from synth.planning.avoidance import intermediate_points, plan_avoiding
+from synth.planning.rrt import ts_rrt
 from tests.utils import small_task
 
 NAME = "B-J1-L3-J1-L3-J1-L1-EE1"

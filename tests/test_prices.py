@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from synth.exceptions import LibraryError, ModuleError
-from synth.library import load_library
-from synth.library_table import module_table
-from synth.module import parse_module
+from synth.io.library_table import module_table
+from synth.model.library import load_library
+from synth.model.module import parse_module
 from tests.utils import PAPER, small_library
 
 J1 = (PAPER / "J1.xml").read_text()

@@ -7,10 +7,10 @@ import json
 from typer.testing import CliRunner
 
 from synth.cli import app
-from synth.costs import Objective, rank
-from synth.ranking_store import rank_store, read_terms
-from synth.results import Record, RecordStore
-from synth.synthesis import SynthesisResult
+from synth.funnel.synthesis import SynthesisResult
+from synth.io.ranking_store import rank_store, read_terms
+from synth.io.results import Record, RecordStore
+from synth.model.costs import Objective, rank
 from tests.utils import SMALL_TASK
 
 runner = CliRunner()

@@ -8,9 +8,9 @@ import shutil
 import numpy as np
 import pytest
 
-from synth.library import load_library
-from synth.recheck import UrdfKinematics, _point_segment, _segment_segment, recheck_results
-from synth.synthesis import synthesize
+from synth.funnel.synthesis import synthesize
+from synth.io.recheck import UrdfKinematics, _point_segment, _segment_segment, recheck_results
+from synth.model.library import load_library
 from tests.utils import small_task
 
 

@@ -11,9 +11,9 @@ import numpy as np
 from typer.testing import CliRunner
 
 from synth.cli import app
-from synth.report_html import report_html
-from synth.results import read_summary, read_survivor
-from synth.scene import RobotScene
+from synth.io.report_html import report_html
+from synth.io.results import read_summary, read_survivor
+from synth.io.scene import RobotScene
 
 
 class _Collect(HTMLParser):

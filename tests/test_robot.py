@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synth.composition import parse_composition
-from synth.robot import Robot
+from synth.model.composition import parse_composition
+from synth.physics.robot import Robot
 from tests.utils import random_compositions
 
 

@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from synth.results import Record, read_records, read_summary, read_survivor
-from synth.scene import (
+from synth.io.results import Record, read_records, read_summary, read_survivor
+from synth.io.scene import (
     RobotScene,
     World,
     failure,
@@ -146,7 +146,7 @@ def test_failure_without_a_configuration(small_results, stage):
 
 
 def test_read_record_by_name(small_results):
-    from synth.results import read_record
+    from synth.io.results import read_record
 
     first = next(read_records(small_results))
     assert read_record(small_results, first.name) == first

@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth.composition import parse_composition
-from synth.ik import IKSettings, Target, seed_rng
-from synth.robot import Robot
-from synth.solutions import sample_solutions, search_solutions
-from synth.stages.static import holds_payload
-from synth.task import Task
+from synth.model.composition import parse_composition
+from synth.model.targets import IKSettings, Target
+from synth.model.task import Task
+from synth.physics.ik import seed_rng
+from synth.physics.robot import Robot
+from synth.physics.solutions import sample_solutions, search_solutions
+from synth.physics.torques import holds_payload
 from tests.utils import yourdfpy_tcp
 
 REDUNDANT = "B-J1-L1-J1-L1-J1-L3-J1-L1-J1-L3-EE1"  # 6 joints, position targets: 3 redundant

@@ -7,12 +7,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from synth.composition import Enumeration, parse_composition
-from synth.path import JointPath, sample_times
-from synth.robot import Robot
-from synth.stages import Candidate, Context, KinematicsStage, PathStage, ReachStage, StaticStage
-from synth.stages.path import check_path
-from synth.task import Task, Waypoint
+from synth.funnel import Candidate, Context, KinematicsStage, PathStage, ReachStage, StaticStage
+from synth.model.composition import Enumeration, parse_composition
+from synth.model.task import Task, Waypoint
+from synth.physics.path import JointPath, sample_times
+from synth.physics.robot import Robot
+from synth.physics.torques import check_path
 
 
 def _candidate(library, name: str) -> Candidate:
@@ -179,8 +179,8 @@ def test_cubic_has_zero_end_velocities(t):
 def test_static_relieves_an_overloaded_redundant_arm(library):
     """A 6-DOF arm whose IK solution is overloaded at the goal has other configurations that
     hold the payload: the null-space descent finds one, at the target, within the limits."""
-    from synth.ik import solve
-    from synth.stages.static import holding_torques
+    from synth.physics.ik import solve
+    from synth.physics.torques import holding_torques
 
     task = Task.default()
     composition = Enumeration(library).parse("B-J1-L1-J1-L1-J1-L1-J1-L1-J1-L1-EE1")

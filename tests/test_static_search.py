@@ -9,14 +9,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from synth.chain import ChainBatch, ChainSpec
-from synth.composition import Enumeration, parse_composition
-from synth.holding import load_ratios
-from synth.ik import IKSettings, Target
-from synth.minimax import minimise_peak_ratio
-from synth.robot import Robot
-from synth.stages import Candidate, Context, KinematicsStage, StaticStage
-from synth.task import Task, Waypoint
+from synth.funnel import Candidate, Context, KinematicsStage, StaticStage
+from synth.model.composition import Enumeration, parse_composition
+from synth.model.targets import IKSettings, Target
+from synth.model.task import Task, Waypoint
+from synth.physics.chain import ChainBatch, ChainSpec
+from synth.physics.holding import load_ratios
+from synth.physics.minimax import minimise_peak_ratio
+from synth.physics.robot import Robot
 from tests.utils import yourdfpy_tcp
 
 MISSED = "B-J1-L1-J1-L1-J1-L3-J1-L1-J1-L3-EE1"

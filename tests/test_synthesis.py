@@ -7,9 +7,9 @@ import sqlite3
 
 import pytest
 
-from synth.library import load_library
-from synth.results import read_records, read_summary
-from synth.synthesis import synthesize
+from synth.funnel.synthesis import synthesize
+from synth.io.results import read_records, read_summary
+from synth.model.library import load_library
 from tests.utils import small_task, without_seconds
 
 

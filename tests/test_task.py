@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from synth.exceptions import TaskError
-from synth.task import Task, default_task_text
+from synth.model.task import Task, default_task_text
 
 
 def test_default_task_is_the_papers():

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pinocchio as pin
 import pytest
 
-from synth.assembly import assemble_urdf
-from synth.composition import Enumeration
-from synth.urdf_rules import parse_number
+from synth.model.assembly import assemble_urdf
+from synth.model.composition import Enumeration
+from synth.model.urdf_rules import parse_number
 
 ACCEPTED = ["80", "80.", "80.0", "+80", "8e1", "8E+1", "800e-1", ".8e2", "080", "80.000001"]
 REFUSED_BY_BOTH = ["80 ", " 80 ", "8_0", "\u0668\u0660", "\uff18\uff10", "0x50", "eighty", "8,0"]

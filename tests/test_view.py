@@ -7,7 +7,7 @@ import socket
 import numpy as np
 import pytest
 
-from synth.results import read_records, read_summary, read_survivor
+from synth.io.results import read_records, read_summary, read_survivor
 
 pytest.importorskip("viser", reason="synth view needs viser: pip install '.[view]'")
 
@@ -20,7 +20,7 @@ def _free_port() -> int:
 
 @pytest.fixture
 def viewer(small_results):
-    from synth.view import serve
+    from synth.io.view import serve
 
     v = serve(small_results, port=_free_port())
     yield v

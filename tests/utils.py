@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import yourdfpy
 
-from synth.composition import Composition, Enumeration
-from synth.library import ModuleLibrary, load_library, shipped_libraries_root
-from synth.task import Task
+from synth.model.composition import Composition, Enumeration
+from synth.model.library import ModuleLibrary, load_library, shipped_libraries_root
+from synth.model.task import Task
 
 PAPER = shipped_libraries_root() / "paper"
 

@@ -1,1 +1,4 @@
-"""Planners of the obstacles stage's cascade beyond the paper's own (``synth.planner``)."""
+"""The planning layer: the paper's avoidance planner, the TS-RRT baseline and OMPL's planners.
+
+Imports ``synth.physics`` and ``synth.model``.
+"""

@@ -1,9 +1,10 @@
 """Certified joint-space edges with a deterministic cost count, for the sampling planners.
 
 A state is valid when it is within the limits, collision-free (obstacles and self) and holds
-the payload (:func:`~synth.stages.static.holds_payload`). An edge between two valid states is
+the payload (:func:`~synth.funnel.static.holds_payload`). An edge between two valid states is
 the single cubic segment between them (a straight line in joint space), valid when certified
-as :func:`~synth.planner.segment_ok` certifies a segment: torques within the limits and no
+as :func:`~synth.planning.avoidance.segment_ok` certifies a segment: torques within the limits and
+no
 collision anywhere between its samples, not only at them. Edges are sampled with a step of at most
 :data:`EDGE_STEP` in every joint (the certificate bisects where the samples are not enough).
 
@@ -20,12 +21,11 @@ from collections import Counter
 
 import numpy as np
 
-from synth.collision import CollisionModel, Contact
-from synth.path import JointPath
-from synth.robot import Robot
-from synth.stages.path import check_path
-from synth.stages.static import holds_payload
-from synth.task import Task
+from synth.model.task import Task
+from synth.physics.collision import CollisionModel, Contact
+from synth.physics.path import JointPath
+from synth.physics.robot import Robot
+from synth.physics.torques import check_path, holds_payload
 
 EDGE_STEP = 0.05
 """Largest joint step between the samples of an edge's check [rad | m]."""
@@ -41,7 +41,7 @@ def describe_state(robot: Robot, collisions: CollisionModel, task: Task, q: np.n
     if contact is not None:
         return contact.describe()
     if not holds_payload(robot, task, q):
-        from synth.stages.static import describe_excess, holding_torques
+        from synth.physics.torques import describe_excess, holding_torques
 
         return describe_excess(robot, holding_torques(robot, task, q), "").rstrip()
     return ""
@@ -74,7 +74,7 @@ class EdgeChecker:
     def edge_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
         """The cubic segment from a to b certified (cached, in either direction).
 
-        The same test as :func:`~synth.planner.segment_ok` (certified free, then torques
+        The same test as :func:`~synth.planning.avoidance.segment_ok` (certified free, then torques
         certified), after a screen at every SCREEN-th sample, in order, that stops at the
         first contact: it rejects most colliding edges before the certificate's work."""
         key = a.tobytes() + b.tobytes()

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from synth.model.task import Task
+from synth.physics.solutions import search_solutions
 from synth.planning.edges import EdgeChecker, describe_state, failure_kind
-from synth.solutions import search_solutions
-from synth.task import Task
 
 
 @dataclass(frozen=True)
@@ -62,7 +62,7 @@ def configuration_set(
     rng: np.random.Generator,
 ) -> ConfigurationSet:
     """The valid configurations at the task's start or goal: a search of the target's solution
-    set (:func:`synth.solutions.search_solutions`, from the kept solutions, random seeds and
+    set (:func:`synth.physics.solutions.search_solutions`, from the kept solutions, random seeds and
     null-space walks) until ``goal_samples`` valid ones are found or its rounds end."""
     waypoint = task.start if label == "start" else task.goal
     found = search_solutions(

@@ -13,8 +13,8 @@ collision distances were computed, counted by the edge checker) checked by a cus
 termination condition, never wall time; (2) OMPL's random generators are seeded per
 composition: ``ompl.util.RNG.setSeed`` reseeds the generator from which every OMPL generator
 created afterwards draws its seed, and it is called, with a seed drawn from the composition's
-own generator (:func:`synth.ik.seed_rng`), right before the planning problem is built; (3) the
-goal set is sampled in a fixed order and the shortcutting is deterministic.
+own generator (:func:`synth.physics.ik.seed_rng`), right before the planning problem is built; (3)
+the goal set is sampled in a fixed order and the shortcutting is deterministic.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ from typing import Any, Literal
 import numpy as np
 
 from synth.exceptions import MissingDependencyError
-from synth.path import JointPath
-from synth.planner import PlanResult
+from synth.physics.path import JointPath
+from synth.planning.avoidance import PlanResult
 from synth.planning.edges import EdgeChecker, shortcut
 
 OMPLPlanner = Literal["rrtconnect", "bitstar"]

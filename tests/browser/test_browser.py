@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from synth.results import read_records, read_summary
+from synth.io.results import read_records, read_summary
 
 pytestmark = pytest.mark.browser
 
@@ -110,7 +110,7 @@ def _save(shots: Path, name: str, png: bytes) -> None:
 
 @pytest.fixture(scope="module")
 def report(small_results: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from synth.report_html import write_report
+    from synth.io.report_html import write_report
 
     return write_report(small_results, tmp_path_factory.mktemp("report") / "report.html")
 

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from synth.library import shipped_libraries_root
-from synth.limits import task_bound
-from synth.task import default_task_text
+from synth.model.library import shipped_libraries_root
+from synth.model.limits import task_bound
+from synth.model.task import default_task_text
 
 PAPER = shipped_libraries_root() / "paper"
 

@@ -75,7 +75,7 @@ def run_case(case: Case, folder: Path) -> Outcome:
         signal.setitimer(signal.ITIMER_REAL, HANG_SECONDS)
         args = case.build(folder)
         with (
-            mock.patch("synth.synthesis._run_funnel", _refuse_run),
+            mock.patch("synth.funnel.synthesis._run_funnel", _refuse_run),
             mock.patch.object(typer.testing, "_get_command", _cached_command),
         ):
             result = runner.invoke(app, args)
@@ -102,9 +102,9 @@ def _through_the_api(
 ) -> tuple[str, BaseException | None, int]:
     """The same run through ``synthesize()``: it must raise the SynthError the CLI printed."""
     from synth.exceptions import SynthError
-    from synth.library import load_library
-    from synth.synthesis import synthesize
-    from synth.task import Task
+    from synth.funnel.synthesis import synthesize
+    from synth.model.library import load_library
+    from synth.model.task import Task
 
     options = dict(itertools.pairwise(args[1:]))
     task_file = args[1] if len(args) > 1 and not args[1].startswith("-") else None
@@ -176,8 +176,8 @@ def table(outcomes: list[Outcome]) -> str:
 
 
 def main() -> None:
-    from synth.library import load_library
-    from synth.synthesis import synthesize
+    from synth.funnel.synthesis import synthesize
+    from synth.model.library import load_library
     from tests.utils import small_library, small_task
 
     with tempfile.TemporaryDirectory() as tmp:

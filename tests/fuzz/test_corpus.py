@@ -18,11 +18,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from synth.exceptions import ModuleError, TaskError
-from synth.library import load_library
-from synth.limits import task_bound
-from synth.synthesis import synthesize
-from synth.task import Task, default_task_text
-from synth.urdf_rules import parse_number
+from synth.funnel.synthesis import synthesize
+from synth.model.library import load_library
+from synth.model.limits import task_bound
+from synth.model.task import Task, default_task_text
+from synth.model.urdf_rules import parse_number
 from tests.fuzz.corpus import PAPER, corpus, to_toml
 from tests.fuzz.runner import SLOW_SECONDS, run_all, table
 from tests.utils import small_library, small_task
@@ -125,7 +125,7 @@ def test_a_deep_chain_of_links_is_checked_in_linear_time(tmp_path):
         )
         return f'<module name="L9" kind="link" in="l0" out="l{n - 1}">{links}{joints}</module>'
 
-    from synth.module import parse_module
+    from synth.model.module import parse_module
 
     times = []
     for n in (1000, 4000):

@@ -1,0 +1,337 @@
+"""Stage 5, obstacles: a collision-free path from a cascade of planners, or with TS-RRT.
+
+The cascade (``planner.cascade``) runs the paper's avoidance planner first (fast, smooth
+paths); the compositions it cannot solve go to OMPL's sampling planners in joint space
+(:mod:`synth.planning.ompl`), which connect any valid start configuration to any valid goal
+configuration of sets that hold the kept IK solutions and ``goal_samples`` more per target
+(:mod:`synth.planning.goals`). A composition passes when one planner solves it; its record
+lists every planner's step (success, reason, evaluations, time), and its reason, when none
+does, names each planner's failure and how many start and goal configurations were tried.
+
+Every path a planner returns is re-checked independently of the planner: sampled at
+``dt / check_factor`` (and at its via points), with the collision model's distances (the
+URDF's own cylinders and the TCP sphere), the joint limits and the static torques (from the
+batched chain kinematics, not the planner's Pinocchio ones).
+The planners certify their paths between samples, so a violation here is a bug and raises
+:class:`~synth.exceptions.VerificationError`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import numpy as np
+
+from synth.exceptions import VerificationError
+from synth.funnel.stage import Candidate, Context, PerCandidateStage, Verdict
+from synth.model.task import Task
+from synth.physics.chain import ChainBatch, ChainSpec
+from synth.physics.collision import CollisionModel, Obstacle
+from synth.physics.ik import seed_rng
+from synth.physics.path import JointPath, sample_times
+from synth.physics.robot import Robot
+from synth.physics.solutions import solution_pairs
+from synth.physics.torques import LIMIT_RTOL, check_path, holding_torques, torque_ratio
+from synth.planning.avoidance import PlanResult, plan_avoiding
+from synth.planning.edges import EdgeChecker
+from synth.planning.goals import ConfigurationSet, configuration_set
+from synth.planning.ompl import LABELS, load_ompl, plan_between
+from synth.planning.rrt import ts_rrt
+
+PlannerName = Literal["proposed", "rrt", "cascade"]
+
+
+def task_obstacles(task: Task) -> list[Obstacle]:
+    """The task's obstacles in the robot's base frame."""
+    return [
+        Obstacle(task.point_base(o.center), o.radius, o.name or f"obstacle {i + 1}")
+        for i, o in enumerate(task.obstacles)
+    ]
+
+
+def collision_model(robot: Robot, task: Task) -> CollisionModel:
+    """The robot's collision model for the task's obstacles (kept in ``robot.cache``)."""
+    key = ("collision", id(task))
+    model = robot.cache.get(key)
+    if model is None:
+        model = robot.cache[key] = CollisionModel(robot, task_obstacles(task))
+    assert isinstance(model, CollisionModel)
+    return model
+
+
+def tcp_trace(robot: Robot, Q: np.ndarray, task: Task) -> np.ndarray:
+    """TCP positions of configurations Q in the world frame [m], shape (m, 3)."""
+    T = task.T_world_base
+    return np.array([T[:3, :3] @ robot.tcp_position(q) + T[:3, 3] for q in Q])
+
+
+def path_metrics(trace: np.ndarray) -> dict[str, float]:
+    """Length [m] of a TCP trace and its total turning angle [rad] (smaller is smoother)."""
+    steps = np.diff(trace, axis=0)
+    lengths = np.linalg.norm(steps, axis=1)
+    moving = steps[lengths > 1e-9] / lengths[lengths > 1e-9, None]
+    cosines = np.clip(np.sum(moving[1:] * moving[:-1], axis=1), -1.0, 1.0)
+    return {"path_length": float(lengths.sum()), "turning": float(np.arccos(cosines).sum())}
+
+
+def fine_torques(robot: Robot, task: Task, Q: np.ndarray) -> np.ndarray:
+    """Holding torques at configurations Q (m, nq) [N m | N]. The payload's come from the
+    batched chain kinematics (a second implementation beside the Pinocchio one the stages
+    use); the modules' weight, when asked for, from Pinocchio."""
+    force, moment, gravity = task.load_base
+    if gravity is not None or robot.composition is None:
+        return np.array([holding_torques(robot, task, q) for q in Q]).reshape(Q.shape)
+    batch = ChainBatch.stack([ChainSpec.from_composition(robot.composition)])
+    p_tcp, origins, axes = batch.forward(Q.T)
+    J = batch.jacobian(p_tcp, origins, axes)  # (nq, 3, m)
+    angular = np.where(robot.prismatic[:, None, None], 0.0, axes)
+    return -(np.einsum("jim,i->mj", J, force) + np.einsum("jim,i->mj", angular, moment))
+
+
+def verify_path(
+    robot: Robot, collisions: CollisionModel, task: Task, path: JointPath
+) -> dict[str, Any]:
+    """The fine re-check of a path; raises VerificationError on any violation."""
+    dt = task.dt / task.planner.check_factor
+    times = np.union1d(sample_times(dt), path.breaks)
+    Q = path.at(times)
+    problem = ""
+    if np.any(robot.lower - 1e-9 > Q) or np.any(robot.upper + 1e-9 < Q):
+        problem = "a joint leaves its limits"
+    peak_torque = float(np.max(torque_ratio(fine_torques(robot, task, Q), robot.effort)))
+    if peak_torque > 1.0 + LIMIT_RTOL:
+        problem = problem or f"a joint needs {peak_torque:.6f} times its torque limit"
+    clearance = collisions.closest_along(Q)
+    lowest = float(clearance.min())
+    if lowest <= 0.0:
+        k = int(np.argmin(clearance))
+        contact = collisions.first_contact(Q[k])
+        assert contact is not None
+        problem = problem or f"{contact.describe()} at t = {times[k]:.5f}"
+    if problem:
+        name = robot.composition.name if robot.composition else "robot"
+        raise VerificationError(
+            f"{name}: the fine re-check of a planned path failed ({problem}); "
+            "the planner certified this path, so this is a bug in synth"
+        )
+    return {
+        "samples": len(times),
+        "dt": dt,
+        "min_clearance": lowest,
+        "peak_torque_ratio": peak_torque,
+    }
+
+
+def start_pair(
+    candidate: Candidate, robot: Robot, collisions: CollisionModel, task: Task
+) -> tuple[np.ndarray, np.ndarray, bool] | str:
+    """(q_start, q_goal, whether their cubic path holds the torques) for both planners, or
+    why there is no such pair.
+
+    The pairs go closest first (as in the path stage); the first whose two configurations
+    are collision-free and whose cubic path holds the torques is taken, else the first
+    collision-free one (the planner's via points may still hold them). The path stage tried
+    the pairs in the same order and stopped at the first that holds, so the pairs before its
+    choice are known not to hold and are not checked again.
+    """
+    contacts: dict[int, Any] = {}
+
+    def contact(q: np.ndarray) -> Any:
+        if id(q) not in contacts:
+            contacts[id(q)] = collisions.first_contact(q)
+        return contacts[id(q)]
+
+    assert candidate.path is not None
+    chosen = candidate.path.waypoints[0], candidate.path.waypoints[-1]
+    fallback = None
+    before_choice = True
+    for q_s, q_g in solution_pairs(candidate.q_start, candidate.q_goal):
+        own = np.array_equal(q_s, chosen[0]) and np.array_equal(q_g, chosen[1])
+        before_choice = before_choice and not own
+        if contact(q_s) is not None or contact(q_g) is not None:
+            continue
+        if own:
+            return q_s, q_g, True  # the path stage's own pair: its cubic path holds
+        if not before_choice and check_path(robot, task, JointPath.cubic(q_s, q_g), task.dt)[0]:
+            return q_s, q_g, True
+        fallback = fallback or (q_s, q_g, False)
+    if fallback is not None:
+        return fallback
+    for label, solutions in (("start", candidate.q_start), ("goal", candidate.q_goal)):
+        hits = [contact(q) for q in solutions]
+        if all(h is not None for h in hits):
+            worst = min(hits, key=lambda h: h.clearance)
+            return (
+                f"every {label} configuration collides ({len(solutions)} IK solutions; "
+                f"e.g. {worst.describe()})"
+            )
+    raise AssertionError("unreachable: some start and some goal solution are free")
+
+
+def _seed(task: Task, name: str, planner: str) -> int:
+    """A seed for OMPL's generators (1 .. 2**31 - 1) from the composition's own generator."""
+    return int(seed_rng(task.seed, f"{name}:{planner}:ompl").integers(1, 2**31 - 1))
+
+
+class ObstaclesStage(PerCandidateStage):
+    """Plans with the cascade (``cascade``: ``planner.cascade`` in turn), the avoidance planner
+    alone (``proposed``) or TS-RRT (``rrt``), then re-checks the path finely."""
+
+    title = "with obstacles"
+    chunk = 2
+
+    def __init__(self, planner: PlannerName = "proposed", *, baseline: bool = False):
+        self.planner = planner
+        self.baseline = baseline
+        self.name = "obstacles:rrt" if baseline else "obstacles"
+        titles = {"rrt": "TS-RRT", "proposed": "proposed planner", "cascade": "cascade"}
+        self.title = f"with obstacles: {titles[planner]}"
+
+    def order(self, task: Task) -> tuple[str, ...]:
+        """The planners this stage runs, in order."""
+        if self.planner == "cascade":
+            return task.planner.cascade
+        return (self.planner,)
+
+    def evaluate(
+        self, candidates: Sequence[Candidate], task: Task, context: Context
+    ) -> list[Verdict]:
+        if any(p in LABELS for p in self.order(task)):
+            load_ompl()  # one clear line when OMPL is missing, before any work
+        return super().evaluate(candidates, task, context)
+
+    def evaluate_one(self, candidate: Candidate, task: Task, context: Context) -> Verdict:
+        robot = context.robot(candidate.composition)
+        collisions = collision_model(robot, task)
+        assert candidate.path is not None, "the path stage passes only candidates with a path"
+        steps: list[dict[str, Any]] = []
+        sets: list[ConfigurationSet] = []
+        for planner in self.order(task):
+            started = time.perf_counter()
+            if planner in LABELS:
+                result, found = self._sampling(planner, candidate, robot, collisions, task, sets)
+            else:
+                result, found = self._paper(planner, candidate, robot, collisions, task)
+            found["seconds"] = round(time.perf_counter() - started, 6)
+            step = {"planner": planner, "ok": result.ok, "reason": result.reason, **found}
+            if result.ok:
+                assert result.path is not None
+                step["fine_check"] = verify_path(robot, collisions, task, result.path)
+                step["seconds"] = round(time.perf_counter() - started, 6)
+                steps.append(step)
+                return self._passed(candidate, robot, task, result, steps)
+            steps.append(step)
+        label = "obstacles (TS-RRT)" if self.planner == "rrt" else "obstacles"
+        if len(steps) == 1:
+            reason = f"{label}: {steps[0]['reason']}"
+        else:
+            reason = f"{label}: " + "; ".join(f"{s['planner']}: {s['reason']}" for s in steps)
+        data = {**steps[-1], "planner": self.planner, "solved_by": None, "steps": steps}
+        data["order"] = list(self.order(task))
+        return Verdict(False, reason, candidate.but(data={self.name: data}))
+
+    def _passed(
+        self,
+        candidate: Candidate,
+        robot: Robot,
+        task: Task,
+        result: PlanResult,
+        steps: list[dict[str, Any]],
+    ) -> Verdict:
+        assert result.path is not None
+        found = {**steps[-1], "planner": self.planner, "solved_by": steps[-1]["planner"]}
+        found["steps"] = [{k: v for k, v in s.items() if k != "tree"} for s in steps]
+        found["order"] = list(self.order(task))
+        _, Q = result.path.sample(task.dt)
+        found.update(path_metrics(tcp_trace(robot, Q, task)))
+        found["waypoints"] = result.path.waypoints.tolist()
+        changes: dict[str, Any] = {"data": {self.name: found}}
+        if not self.baseline:
+            changes["path"] = result.path
+        return Verdict(True, "", candidate.but(**changes))
+
+    def _paper(
+        self,
+        planner: str,
+        candidate: Candidate,
+        robot: Robot,
+        collisions: CollisionModel,
+        task: Task,
+    ) -> tuple[PlanResult, dict[str, Any]]:
+        """The avoidance planner or TS-RRT from the pair of kept solutions (as the paper)."""
+        ends = start_pair(candidate, robot, collisions, task)
+        if isinstance(ends, str):
+            return PlanResult(False, ends, None), {}
+        q_start, q_goal, holds = ends
+        rng = seed_rng(task.seed, f"{candidate.name}:{planner}")
+        if planner == "rrt":
+            result = ts_rrt(robot, collisions, task, q_start, rng)
+        else:
+            result = plan_avoiding(
+                robot, collisions, task, q_start, q_goal, rng, direct_holds=holds
+            )
+        T = task.T_world_base
+        world = (result.points @ T[:3, :3].T + T[:3, 3]) if len(result.points) else result.points
+        found: dict[str, Any] = {"evaluations": result.evaluations}
+        if planner == "rrt":
+            found["nodes"] = len(result.edges) + 1  # the tree (pruned branches left it)
+            if result.ok:
+                found["tree"] = {
+                    "points": world.tolist(),
+                    "edges": [list(e) for e in result.edges],
+                }
+        else:
+            found["intermediate_points"] = world.tolist()
+        return result, found
+
+    def _sampling(
+        self,
+        planner: str,
+        candidate: Candidate,
+        robot: Robot,
+        collisions: CollisionModel,
+        task: Task,
+        sets: list[ConfigurationSet],
+    ) -> tuple[PlanResult, dict[str, Any]]:
+        """An OMPL planner from the start set to the goal set (built once per composition)."""
+        checker = EdgeChecker(robot, collisions, task)
+        if not sets:
+            rng = seed_rng(task.seed, f"{candidate.name}:goal sets")
+            sets.append(configuration_set(checker, task, "start", candidate.q_start, rng))
+            sets.append(configuration_set(checker, task, "goal", candidate.q_goal, rng))
+        starts, goals = sets
+        found: dict[str, Any] = {
+            "starts": [starts.tried, len(starts.valid)],
+            "goals": [goals.tried, len(goals.valid)],
+        }
+        for s in (starts, goals):
+            if not s.valid:
+                found["evaluations"] = checker.evaluations
+                return PlanResult(
+                    False, f"every {s.label} configuration fails: {s.describe()}", None
+                ), found
+        plan = plan_between(
+            checker,
+            list(starts.valid),
+            list(goals.valid),
+            planner=planner,  # type: ignore[arg-type]
+            budget=task.planner.budget,
+            seed=_seed(task, candidate.name, planner),
+        )
+        found["evaluations"] = checker.evaluations
+        found["planner_states"] = plan.raw_states
+        found["planning_evaluations"] = plan.planning
+        result = plan.result
+        if not result.ok:
+            edges = ", ".join(f"{k} {n}" for k, n in checker.edge_failures.most_common(3))
+            reason = (
+                f"{LABELS[planner]} found no path within {task.planner.budget} evaluations "
+                f"from {len(starts.valid)} start to {len(goals.valid)} goal configurations "
+                f"({starts.describe()}; {goals.describe()}"
+                + (f"; rejected edges: {edges}" if edges else "")
+                + ")"
+            )
+            result = PlanResult(False, reason, None, evaluations=result.evaluations)
+        return result, found

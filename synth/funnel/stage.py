@@ -1,0 +1,125 @@
+"""The stage contract: each stage maps candidates to verdicts, cheapest stages first.
+
+A stage is a pure, seeded function of (composition, task, what earlier stages found): the
+same composition gives the same verdict on any worker, in any order. Stages work on a batch
+of candidates at once (the kinematics stage vectorises over them); timing and counting are
+done once, by the runner.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from synth.model.composition import Composition
+from synth.model.task import Task
+from synth.physics.path import JointPath
+from synth.physics.robot import Robot
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A composition and what the stages it passed found.
+
+    Attributes:
+        composition: The composition.
+        q_start: Verified IK solutions at the start (kinematics; static keeps those that hold
+            the payload), each (nq,).
+        q_goal: The same at the goal.
+        path: The joint path found so far (path; obstacles may replace it).
+        data: Further findings per stage, JSON-ready (e.g. the torque margins).
+    """
+
+    composition: Composition
+    q_start: tuple[np.ndarray, ...] = ()
+    q_goal: tuple[np.ndarray, ...] = ()
+    path: JointPath | None = None
+    data: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return self.composition.name
+
+    def but(self, **changes: Any) -> Candidate:
+        """A copy with some fields changed; ``data`` entries are merged."""
+        if "data" in changes:
+            changes["data"] = {**self.data, **changes["data"]}
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The outcome of one stage for one candidate.
+
+    Attributes:
+        passed: Whether the candidate goes on to the next stage.
+        reason: Why it was rejected, with numbers (empty when it passed).
+        candidate: The candidate with this stage's findings added.
+    """
+
+    passed: bool
+    reason: str
+    candidate: Candidate
+
+
+class Context:
+    """Per-worker cache shared by the stages: one Pinocchio robot per composition (stages keep
+    what they derive from a robot in its ``cache``)."""
+
+    def __init__(self) -> None:
+        self._robots: dict[str, Robot] = {}
+
+    def robot(self, composition: Composition) -> Robot:
+        robot = self._robots.get(composition.name)
+        if robot is None:
+            robot = Robot.from_composition(composition)
+            self._robots[composition.name] = robot
+        return robot
+
+    def forget(self, names: Sequence[str]) -> None:
+        """Drop the robots of rejected compositions."""
+        for name in names:
+            self._robots.pop(name, None)
+
+
+class Stage(ABC):
+    """One test of the funnel.
+
+    Attributes:
+        name: Stage name in records and summaries.
+        title: Row label in the Table II analogue.
+        baseline: A baseline stage evaluates the same candidates as the stage before it and
+            removes none: its verdicts are reported beside the funnel (the TS-RRT).
+        batched: The stage vectorises over a batch, which is then always a fixed block of
+            the enumeration (results do not depend on the number of workers).
+        chunk: Candidates per unit of work for a stage that is not batched.
+    """
+
+    name: str
+    title: str
+    baseline: bool = False
+    batched: bool = False
+    chunk: int = 16
+
+    @abstractmethod
+    def evaluate(
+        self, candidates: Sequence[Candidate], task: Task, context: Context
+    ) -> list[Verdict]:
+        """Verdicts for candidates, in the same order."""
+
+
+class PerCandidateStage(Stage):
+    """A stage that looks at one candidate at a time."""
+
+    def evaluate(
+        self, candidates: Sequence[Candidate], task: Task, context: Context
+    ) -> list[Verdict]:
+        return [self.evaluate_one(c, task, context) for c in candidates]
+
+    @abstractmethod
+    def evaluate_one(self, candidate: Candidate, task: Task, context: Context) -> Verdict:
+        """The verdict for one candidate."""

@@ -1,0 +1,768 @@
+"""Module fragments: the value types of one robot module and the parser that validates them.
+
+A module file is URDF XML inside a ``<module>`` root element (see ``modules_urdf/README.md``)::
+
+    <module name="J1" kind="joint" in="in" out="out">
+      <description>...</description>
+      <link name="${prefix}in"/> ... <joint name="${prefix}joint" type="revolute"> ...
+    </module>
+
+Every link and joint name starts with ``${prefix}``, which assembly replaces by a unique prefix
+per module of a composition. The parser checks everything that Pinocchio and yourdfpy let
+through silently and raises one :class:`~synth.exceptions.ModuleError` per problem, naming the
+file, the element and what is valid.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Literal, cast, get_args
+
+import numpy as np
+from lxml import etree
+
+from synth.exceptions import ModuleError
+from synth.model import urdf_rules as rules
+from synth.model.files import MAX_MODULE_BYTES, decode_utf8, read_bytes
+from synth.model.transforms import axis_transform, transform
+
+Kind = Literal["base", "joint", "link", "end_effector"]
+JointType = Literal["revolute", "prismatic"]
+
+KINDS: tuple[Kind, ...] = get_args(Kind)
+PREFIX = "${prefix}"
+_DOF: dict[str, tuple[int, ...]] = {
+    "base": (0,),
+    "joint": (1,),
+    "link": (0,),
+    "end_effector": (0, 1),
+}
+_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+_LOCAL = re.compile(r"[A-Za-z0-9_]+\Z")
+_PLACEHOLDER = re.compile(r"\$\{([^}]*)\}")
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """The one moving joint of a module.
+
+    Attributes:
+        name: Joint name without the prefix.
+        type: ``"revolute"`` (q in [rad], effort in [N m]) or ``"prismatic"`` (q in [m],
+            effort in [N]).
+        axis: Unit axis in the joint frame.
+        lower: Lower position limit [rad] or [m].
+        upper: Upper position limit [rad] or [m].
+        effort: Maximum static torque [N m] or force [N] (the paper's tau_max).
+        velocity: Velocity limit [rad/s] or [m/s] (kept for URDF consumers; not used).
+    """
+
+    name: str
+    type: JointType
+    axis: tuple[float, float, float]
+    lower: float
+    upper: float
+    effort: float
+    velocity: float
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """The module's collision cylinder, along the z axis of its origin frame.
+
+    Attributes:
+        link: Name (without prefix) of the link that carries it.
+        xyz: Origin of the cylinder's centre in the link frame [m].
+        rpy: Orientation of the cylinder frame in the link frame [rad].
+        radius: [m].
+        length: [m].
+    """
+
+    link: str
+    xyz: Vec3
+    rpy: Vec3
+    radius: float
+    length: float
+
+    @cached_property
+    def T_link_cylinder(self) -> np.ndarray:
+        """4x4 pose of the cylinder frame in the link frame."""
+        return transform(self.xyz, self.rpy)
+
+
+@dataclass(frozen=True, eq=False)
+class ModuleSpec:
+    """One validated module of a library.
+
+    Attributes:
+        name: Module name, e.g. ``"J1"``; no ``-`` (it separates names in a composition).
+        kind: ``base``, ``joint``, ``link`` or ``end_effector``.
+        path: The module file.
+        description: One line for tables.
+        in_link: Name (without prefix) of the proximal connector frame.
+        out_link: Name (without prefix) of the distal connector frame; the TCP of an end
+            effector.
+        joint: The moving joint, or ``None`` for bases, links and 0-DOF end effectors.
+        collision: The collision cylinder.
+        mass: Total mass of the module's links [kg].
+        length: Largest distance between the in and out frames over the joint range [m]
+            (an upper bound for modules whose joint moves the out frame off a sphere); the
+            module's term in the reach length of eq. (3).
+        T_in_joint: 4x4 pose of the joint frame in the in frame (identity without a joint).
+        T_joint_out: 4x4 pose of the out frame in the joint's child frame, or in the in frame
+            when there is no joint.
+        template: The fragment's URDF elements with ``${prefix}`` placeholders.
+        price: The module's price (the ``price`` attribute of ``<module>``, in the library's
+            currency), or None when the file gives none.
+
+    Specs compare by identity: a library holds one spec per module.
+    """
+
+    name: str
+    kind: Kind
+    path: Path
+    description: str
+    in_link: str
+    out_link: str
+    joint: JointSpec | None
+    collision: Cylinder
+    mass: float
+    length: float
+    T_in_joint: np.ndarray = field(repr=False)
+    T_joint_out: np.ndarray = field(repr=False)
+    template: str = field(repr=False)
+    price: float | None = None
+
+    @property
+    def dof(self) -> int:
+        """Degrees of freedom the module adds: 0 or 1."""
+        return 0 if self.joint is None else 1
+
+    @property
+    def nominal_length(self) -> float:
+        """|p_in_out| at q = 0 (clipped into the joint range) [m]: Table I's length."""
+        q = 0.0 if self.joint is None else min(max(0.0, self.joint.lower), self.joint.upper)
+        return float(np.linalg.norm(self.T_in_out(q)[:3, 3]))
+
+    @property
+    def radius(self) -> float:
+        """Radius of the module's collision cylinder [m]."""
+        return self.collision.radius
+
+    def T_in_out(self, q: float = 0.0) -> np.ndarray:
+        """4x4 pose of the out frame in the in frame at joint position q [rad] or [m]."""
+        if self.joint is None:
+            return self.T_joint_out.copy()
+        motion = axis_transform(self.joint.type, self.joint.axis, q)
+        return self.T_in_joint @ motion @ self.T_joint_out
+
+    def urdf(self, prefix: str) -> str:
+        """The fragment's URDF elements with ``${prefix}`` replaced."""
+        return self.template.replace(PREFIX, prefix)
+
+
+# --------------------------------------------------------------------------- parsing
+
+
+class _Reader:
+    """Parses numbers and attributes of one module file, raising ModuleError with context."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def fail(
+        self, problem: str, element: etree._Element | None = None, where: str = ""
+    ) -> ModuleError:
+        line = element.sourceline if element is not None else None
+        return ModuleError(self.path, problem, element=where or _describe(element), line=line)
+
+    def attr(self, element: etree._Element, name: str, where: str = "") -> str:
+        value = element.get(name)
+        if value is None:
+            raise self.fail(f"missing attribute '{name}'", element, where)
+        return value
+
+    def floats(
+        self,
+        element: etree._Element,
+        name: str,
+        count: int,
+        *,
+        where: str = "",
+        default: str | None = None,
+    ) -> tuple[float, ...]:
+        text = element.get(name, default)
+        if text is None:
+            raise self.fail(f"missing attribute '{name}'", element, where)
+        parts = rules.split_vector(text) if count > 1 else [text]
+        if len(parts) != count:
+            raise self.fail(
+                f"'{name}' must hold {count} number(s), got {text!r:.60}", element, where
+            )
+        bound = rules.NUMBER_BOUNDS.get((str(element.tag), name))
+        values = []
+        for part in parts:
+            value = rules.parse_number(part)
+            if value is None and part.strip().lower().lstrip("+-") in ("nan", "inf", "infinity"):
+                value = math.inf
+            if value is None:
+                raise self.fail(
+                    f"'{name}' must be an ASCII decimal number"
+                    f"{' without spaces' if count == 1 else ''} (URDF), got {part!r:.40}",
+                    element,
+                    where,
+                )
+            if not math.isfinite(value):
+                raise self.fail(
+                    f"'{name}' must be a finite number, got {part!r:.40}", element, where
+                )
+            values.append(value)
+        if bound is not None and count > 1:
+            self.bounded(element, name, values, bound, where)
+        return tuple(values)
+
+    def bounded(
+        self,
+        element: etree._Element,
+        name: str,
+        values: Iterable[float],
+        bound: tuple[float, float],
+        where: str,
+    ) -> None:
+        for value in values:
+            if not bound[0] <= value <= bound[1]:
+                raise self.fail(
+                    f"'{name}' must be in [{bound[0]:g}, {bound[1]:g}], got {value:g}",
+                    element,
+                    where,
+                )
+
+    def number(
+        self,
+        element: etree._Element,
+        name: str,
+        *,
+        where: str = "",
+        minimum: float | None = None,
+        positive: bool = False,
+    ) -> float:
+        (value,) = self.floats(element, name, 1, where=where)
+        if positive and value <= 0.0:
+            raise self.fail(f"'{name}' must be > 0, got {value:g}", element, where)
+        if minimum is not None and value < minimum:
+            raise self.fail(f"'{name}' must be >= {minimum:g}, got {value:g}", element, where)
+        bound = rules.NUMBER_BOUNDS.get((str(element.tag), name))
+        if bound is not None:
+            self.bounded(element, name, (value,), bound, where)
+        return value
+
+    def origin_values(self, parent: etree._Element, where: str) -> tuple[Vec3, Vec3]:
+        """The ``xyz`` [m] and ``rpy`` [rad] of parent's ``<origin>`` (zeros when absent)."""
+        element = parent.find("origin")
+        if element is None:
+            return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+        xyz = self.floats(element, "xyz", 3, where=f"{where} <origin>", default="0 0 0")
+        rpy = self.floats(element, "rpy", 3, where=f"{where} <origin>", default="0 0 0")
+        return (xyz[0], xyz[1], xyz[2]), (rpy[0], rpy[1], rpy[2])
+
+    def origin(self, parent: etree._Element, where: str) -> np.ndarray:
+        """4x4 transform of parent's ``<origin>``."""
+        return transform(*self.origin_values(parent, where))
+
+
+def _describe(element: etree._Element | None) -> str:
+    if element is None:
+        return ""
+    name = element.get("name")
+    return f'<{element.tag} name="{name}">' if name is not None else f"<{element.tag}>"
+
+
+def _local(reader: _Reader, element: etree._Element, what: str) -> str:
+    name = reader.attr(element, what)
+    if not name.startswith(PREFIX) or len(name) == len(PREFIX):
+        raise reader.fail(
+            f"'{what}' must be '{PREFIX}' followed by a name (assembly replaces "
+            f"the prefix to keep names unique), got {name!r}",
+            element,
+        )
+    local = name[len(PREFIX) :]
+    if not _LOCAL.match(local) or len(local) > rules.MAX_ELEMENT_NAME:
+        raise reader.fail(
+            f"'{what}' after '{PREFIX}' must be letters, digits or '_', at most "
+            f"{rules.MAX_ELEMENT_NAME} characters, got {local!r:.60}",
+            element,
+        )
+    return local
+
+
+def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpec:
+    """Parse and validate one module file.
+
+    Args:
+        path: The module file; read unless ``text`` is given.
+        text: The file's content, to parse without reading ``path``.
+
+    Raises:
+        ModuleError: On the first problem found, naming the file, element and what is valid.
+    """
+    path = Path(path)
+    reader = _Reader(path)
+    if text is None:
+        text = read_bytes(
+            path, MAX_MODULE_BYTES, lambda problem: ModuleError(path, f"the module file {problem}")
+        )
+    data = text.encode() if isinstance(text, str) else text
+    decode_utf8(data, lambda problem: ModuleError(path, f"the module file {problem}"))
+    root = _parse_xml(path, data)
+    if root.tag != "module":
+        raise reader.fail(f"the root element must be <module>, got <{root.tag}>", root)
+    for match in _PLACEHOLDER.finditer(etree.tostring(root, encoding="unicode")):
+        if match.group(0) != PREFIX:
+            raise reader.fail(
+                f"unknown placeholder {match.group(0)!r}; the only one is '{PREFIX}'", root
+            )
+    _check_vocabulary(reader, root)
+    name = reader.attr(root, "name")
+    if not _NAME.match(name) or len(name) > rules.MAX_MODULE_NAME:
+        raise reader.fail(
+            f"module name {name!r:.40} must be a letter followed by letters, digits "
+            f"or '_' ('-' separates the modules of a composition), at most "
+            f"{rules.MAX_MODULE_NAME} characters",
+            root,
+        )
+    kind = reader.attr(root, "kind")
+    if kind not in KINDS:
+        raise reader.fail(f"unknown kind {kind!r}; valid kinds: {', '.join(KINDS)}", root)
+    in_link = reader.attr(root, "in")
+    out_link = reader.attr(root, "out")
+    price = None if root.get("price") is None else reader.number(root, "price", minimum=0.0)
+
+    links: dict[str, etree._Element] = {}
+    joints: dict[str, etree._Element] = {}
+    description = ""
+    body: list[etree._Element] = []
+    for child in root:
+        if not isinstance(child.tag, str):  # comments, processing instructions
+            continue
+        if child.tag == "description":
+            description = " ".join((child.text or "").split())
+            continue
+        if child.tag == "material":
+            raise reader.fail(
+                "a top-level <material> would be defined once per module of a composition; "
+                "define the material inside the <visual> that uses it",
+                child,
+            )
+        if child.tag not in ("link", "joint"):
+            raise reader.fail(
+                f"unknown element <{child.tag}>; a module holds <description>, <link> and <joint>",
+                child,
+            )
+        body.append(child)
+        local = _local(reader, child, "name")
+        table = links if child.tag == "link" else joints
+        if local in table:
+            raise reader.fail(f"duplicate {child.tag} name {PREFIX}{local}", child)
+        table[local] = child
+
+    for frame, which in ((in_link, "in"), (out_link, "out")):
+        if frame not in links:
+            raise reader.fail(
+                f"the '{which}' frame {frame!r} is not a link of the module; "
+                f"links: {', '.join(links) or 'none'}",
+                root,
+            )
+
+    parent_of: dict[str, tuple[str, str]] = {}  # child link -> (joint, parent link)
+    moving: list[JointSpec] = []
+    for jname, element in joints.items():
+        where = _describe(element)
+        jtype = reader.attr(element, "type")
+        if jtype not in ("fixed", "revolute", "prismatic"):
+            raise reader.fail(
+                f"joint type {jtype!r} is not supported; valid types: fixed, "
+                "revolute, prismatic (give continuous joints finite limits)",
+                element,
+            )
+        ends = []
+        for tag in ("parent", "child"):
+            end = element.find(tag)
+            if end is None:
+                raise reader.fail(f"missing <{tag} link=...>", element)
+            link = _local(reader, end, "link")
+            if link not in links:
+                raise reader.fail(
+                    f"<{tag}> names link {PREFIX}{link}, which the module does not define",
+                    end,
+                    f"{where} <{tag}>",
+                )
+            ends.append(link)
+        parent, child_link = ends
+        if child_link in parent_of:
+            raise reader.fail(
+                f"link {PREFIX}{child_link} has two parents "
+                f"({PREFIX}{parent_of[child_link][0]} and {PREFIX}{jname}); "
+                "a module is a tree",
+                element,
+            )
+        parent_of[child_link] = (jname, parent)
+        reader.origin(element, where)
+        if jtype == "fixed":
+            continue
+        axis_el = element.find("axis")
+        if axis_el is None:
+            raise reader.fail(
+                "a moving joint needs an explicit <axis xyz=...> (unit vector)", element
+            )
+        axis = reader.floats(axis_el, "xyz", 3, where=f"{where} <axis>")
+        norm = math.sqrt(sum(a * a for a in axis))
+        if norm < 1e-12:
+            raise reader.fail(
+                "the axis is zero; give a unit vector such as '0 0 1'", axis_el, f"{where} <axis>"
+            )
+        if abs(norm - 1.0) > 1e-6:
+            raise reader.fail(
+                f"the axis has norm {norm:g}; give a unit vector", axis_el, f"{where} <axis>"
+            )
+        limit = element.find("limit")
+        if limit is None:
+            raise reader.fail("a moving joint needs <limit lower upper effort velocity>", element)
+        lw = f"{where} <limit>"
+        lower = reader.number(limit, "lower", where=lw)
+        upper = reader.number(limit, "upper", where=lw)
+        low, high = rules.LIMIT_BOUNDS[jtype]
+        for value, which in ((lower, "lower"), (upper, "upper")):
+            if not low <= value <= high:
+                raise reader.fail(
+                    f"'{which}' of a {jtype} joint must be in [{low:g}, {high:g}], got {value:g}",
+                    limit,
+                    lw,
+                )
+        if not lower < upper:
+            raise reader.fail(f"lower ({lower:g}) must be < upper ({upper:g})", limit, lw)
+        effort = reader.number(limit, "effort", where=lw, positive=True)
+        velocity = reader.number(limit, "velocity", where=lw, positive=True)
+        moving.append(
+            JointSpec(
+                jname,
+                cast(JointType, jtype),
+                (axis[0], axis[1], axis[2]),
+                lower,
+                upper,
+                effort,
+                velocity,
+            )
+        )
+
+    if in_link in parent_of:
+        raise reader.fail(
+            f"the in frame {PREFIX}{in_link} must be the module's root, but joint "
+            f"{PREFIX}{parent_of[in_link][0]} is its parent",
+            links[in_link],
+        )
+    _check_tree(reader, links, parent_of, in_link)
+
+    path_joints: list[str] = []  # joints from in to out, proximal first
+    cursor = out_link
+    while cursor != in_link:
+        jname, cursor = parent_of[cursor]
+        path_joints.insert(0, jname)
+    moving_on_path = [j for j in moving if j.name in path_joints]
+    if len(moving_on_path) != len(moving):
+        off = next(j.name for j in moving if j.name not in path_joints)
+        raise reader.fail(
+            f"moving joint {PREFIX}{off} is not between the in and out frames", joints[off]
+        )
+    if len(moving) not in _DOF[kind]:
+        valid = " or ".join(str(d) for d in _DOF[kind])
+        raise reader.fail(
+            f"a {kind} module has {valid} moving joint(s), this one has {len(moving)}", root
+        )
+
+    T_in_joint = np.eye(4)
+    T_joint_out = np.eye(4)
+    past = False
+    for jname in path_joints:
+        element = joints[jname]
+        T = reader.origin(element, _describe(element))
+        if moving and jname == moving[0].name:
+            T_in_joint = T_in_joint @ T
+            past = True
+        elif past:
+            T_joint_out = T_joint_out @ T
+        else:
+            T_in_joint = T_in_joint @ T
+    if not moving:
+        T_joint_out, T_in_joint = T_in_joint, np.eye(4)
+
+    mass = 0.0
+    cylinders: list[Cylinder] = []
+    for lname, element in links.items():
+        mass += _check_link(reader, lname, element, cylinders)
+    if len(cylinders) != 1:
+        raise reader.fail(
+            f"a module needs exactly one <collision> cylinder (the collision stage "
+            f"checks it as the module's collision shape), found {len(cylinders)}",
+            root,
+        )
+
+    joint = moving[0] if moving else None
+    length = _reach_length(T_in_joint, T_joint_out, joint)
+    template = "\n".join(_strip(etree.tostring(e, encoding="unicode")) for e in body)
+    return ModuleSpec(
+        name=name,
+        kind=cast(Kind, kind),
+        path=path,
+        description=description,
+        in_link=in_link,
+        out_link=out_link,
+        joint=joint,
+        collision=cylinders[0],
+        mass=mass,
+        length=length,
+        T_in_joint=T_in_joint,
+        T_joint_out=T_joint_out,
+        template=template,
+        price=price,
+    )
+
+
+def _parse_xml(path: Path, data: bytes) -> etree._Element:
+    """The root of a fragment, refusing DTDs, entities and processing instructions."""
+    parser = etree.XMLParser(
+        resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False
+    )
+    try:
+        root = etree.fromstring(data, parser)
+    except etree.XMLSyntaxError as e:
+        raise ModuleError(path, f"malformed XML: {e.msg}", line=e.lineno) from e
+    tree = root.getroottree()
+    if (tree.docinfo.encoding or "UTF-8").upper() not in ("UTF-8", "UTF8"):
+        raise ModuleError(
+            path, f"declares encoding {tree.docinfo.encoding!r}; module files are UTF-8", line=1
+        )
+    if tree.docinfo.doctype or tree.docinfo.internalDTD is not None:
+        line = data[: max(data.find(b"<!DOCTYPE"), 0)].count(b"\n") + 1
+        raise ModuleError(
+            path,
+            "a DOCTYPE (DTD, entities) is not allowed in a module file; write values out",
+            line=line,
+        )
+    node: etree._Element | None = root.getprevious()
+    while node is not None:
+        if isinstance(node, etree._ProcessingInstruction):
+            raise ModuleError(path, "processing instructions are not allowed", line=node.sourceline)
+        node = node.getprevious()
+    for element in root.iter():
+        if isinstance(element, etree._ProcessingInstruction):
+            raise ModuleError(
+                path, "processing instructions are not allowed", line=element.sourceline
+            )
+        if isinstance(element, etree._Entity):
+            raise ModuleError(path, "entity references are not allowed", line=element.sourceline)
+    return root
+
+
+def _check_vocabulary(reader: _Reader, root: etree._Element) -> None:
+    """Refuse unknown, namespaced or refused elements and attributes; check every number."""
+    _check_attributes(reader, root, rules.MODULE_ATTRIBUTES)
+    for child in root:
+        if not isinstance(child.tag, str):
+            continue
+        if child.tag in rules.TOP_ATTRIBUTES:
+            _check_attributes(reader, child, rules.TOP_ATTRIBUTES[child.tag])
+            _check_children(reader, child)
+        elif child.tag == "description":
+            _check_attributes(reader, child, frozenset())
+            if len(child):
+                raise reader.fail("<description> holds text only", child)
+        elif "{" in child.tag:
+            raise reader.fail(
+                f"namespaced element {child.tag} (e.g. XInclude) is not allowed", child
+            )
+
+
+def _check_children(reader: _Reader, element: etree._Element) -> None:
+    allowed = rules.ELEMENTS.get(str(element.tag), {})
+    for child in element:
+        if not isinstance(child.tag, str):  # comments
+            continue
+        tag = child.tag
+        if tag in rules.REFUSED:
+            raise reader.fail(rules.REFUSED[tag], child)
+        if tag not in allowed:
+            valid = ", ".join(f"<{t}>" for t in allowed) or "nothing"
+            raise reader.fail(f"unknown element <{tag}> in <{element.tag}>; valid: {valid}", child)
+        _check_attributes(reader, child, allowed[tag])
+        for attribute in child.attrib:
+            key = (tag, str(attribute))
+            if key in rules.NUMBER_BOUNDS or key in (("limit", "lower"), ("limit", "upper")):
+                size = rules.VECTOR_SIZES.get(key, 1)
+                if size == 1:
+                    reader.number(
+                        child,
+                        str(attribute),
+                        positive=key in rules.POSITIVE,
+                        minimum=0.0 if key in rules.NON_NEGATIVE else None,
+                    )
+                else:
+                    reader.floats(child, str(attribute), size)
+        _check_children(reader, child)
+
+
+def _check_attributes(reader: _Reader, element: etree._Element, allowed: frozenset[str]) -> None:
+    for attribute in element.attrib:
+        if attribute not in allowed:
+            valid = ", ".join(sorted(allowed)) or "none"
+            raise reader.fail(
+                f"unknown attribute {str(attribute)!r:.60} of <{element.tag}>; valid: {valid}",
+                element,
+            )
+
+
+def _check_tree(
+    reader: _Reader,
+    links: dict[str, etree._Element],
+    parent_of: dict[str, tuple[str, str]],
+    in_link: str,
+) -> None:
+    """Every link reaches the in frame through its parents, without cycles (linear time)."""
+    rooted = {in_link}
+    for link in links:
+        trail: list[str] = []
+        on_trail: set[str] = set()
+        cursor = link
+        while cursor not in rooted:
+            if cursor in on_trail:
+                raise reader.fail(
+                    f"the joints form a cycle through link {PREFIX}{cursor}", links[cursor]
+                )
+            if cursor not in parent_of:
+                raise reader.fail(
+                    f"link {PREFIX}{link} is not connected to the in frame {PREFIX}{in_link}",
+                    links[link],
+                )
+            trail.append(cursor)
+            on_trail.add(cursor)
+            cursor = parent_of[cursor][1]
+        rooted.update(trail)
+
+
+def _strip(xml: str) -> str:
+    return "\n".join(line.rstrip() for line in xml.strip().splitlines())
+
+
+def _check_link(
+    reader: _Reader, lname: str, element: etree._Element, cylinders: list[Cylinder]
+) -> float:
+    """Validate a link's visuals, collisions and inertial; return its mass [kg]."""
+    where = _describe(element)
+    for tag in ("visual", "collision"):
+        for shape in element.findall(tag):
+            sw = f"{where} <{tag}>"
+            xyz, rpy = reader.origin_values(shape, sw)
+            geometry = shape.find("geometry")
+            if geometry is None or len(geometry) != 1:
+                raise reader.fail("needs one <geometry> with one shape", shape, sw)
+            (geom,) = geometry
+            gw = f"{sw} <{geom.tag}>"
+            if geom.tag == "cylinder":
+                radius = reader.number(geom, "radius", where=gw, positive=True)
+                length = reader.number(geom, "length", where=gw, positive=True)
+                if tag == "collision":
+                    cylinders.append(Cylinder(lname, xyz, rpy, radius, length))
+            elif tag == "collision":
+                raise reader.fail(
+                    f"collision geometry must be a <cylinder> (got <{geom.tag}>); "
+                    "<capsule> is not standard URDF",
+                    geom,
+                    gw,
+                )
+            elif geom.tag == "sphere":
+                reader.number(geom, "radius", where=gw, positive=True)
+            elif geom.tag == "box":
+                size = reader.floats(geom, "size", 3, where=gw)
+                if min(size) <= 0:
+                    raise reader.fail("box sizes must be > 0", geom, gw)
+            elif geom.tag == "mesh":
+                reader.attr(geom, "filename", gw)
+                if geom.get("scale") is not None:
+                    reader.floats(geom, "scale", 3, where=gw)
+            else:
+                raise reader.fail(
+                    f"unknown geometry <{geom.tag}>; valid: box, cylinder, sphere, mesh", geom, gw
+                )
+    inertial = element.find("inertial")
+    if inertial is None:
+        return 0.0
+    iw = f"{where} <inertial>"
+    reader.origin(inertial, iw)
+    mass_el = inertial.find("mass")
+    if mass_el is None:
+        raise reader.fail("missing <mass value=...>", inertial, iw)
+    mass = reader.number(mass_el, "value", where=f"{iw} <mass>", minimum=0.0)
+    inertia = inertial.find("inertia")
+    if inertia is None:
+        raise reader.fail("missing <inertia ixx ixy ixz iyy iyz izz>", inertial, iw)
+    ew = f"{iw} <inertia>"
+    v = {k: reader.number(inertia, k, where=ew) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+    for k in ("ixx", "iyy", "izz"):
+        if v[k] < 0:
+            raise reader.fail(f"'{k}' must be >= 0, got {v[k]:g}", inertia, ew)
+    matrix = np.array(
+        [
+            [v["ixx"], v["ixy"], v["ixz"]],
+            [v["ixy"], v["iyy"], v["iyz"]],
+            [v["ixz"], v["iyz"], v["izz"]],
+        ]
+    )
+    moments = np.linalg.eigvalsh(matrix)
+    scale = max(1e-12, float(np.max(np.abs(moments))))
+    if moments[0] < -1e-9 * scale:
+        raise reader.fail(
+            f"the inertia matrix is not positive semi-definite (principal moments "
+            f"{', '.join(f'{m:.4g}' for m in moments)})",
+            inertia,
+            ew,
+        )
+    a, b, c = moments
+    if a + b < c - 1e-6 * scale:
+        raise reader.fail(
+            f"the principal moments {a:.4g}, {b:.4g}, {c:.4g} break the triangle "
+            "inequality (no rigid body has them)",
+            inertia,
+            ew,
+        )
+    return mass
+
+
+def _reach_length(
+    T_in_joint: np.ndarray, T_joint_out: np.ndarray, joint: JointSpec | None
+) -> float:
+    """Upper bound of |p_in_out| over the joint range [m] (exact for the paper's modules)."""
+    if joint is None:
+        return float(np.linalg.norm(T_joint_out[:3, 3]))
+    near = float(np.linalg.norm(T_in_joint[:3, 3]))
+    if joint.type == "revolute":
+        return near + float(np.linalg.norm(T_joint_out[:3, 3]))
+    axis = np.asarray(joint.axis)
+    far = max(
+        float(np.linalg.norm(T_joint_out[:3, 3] + axis * q)) for q in (joint.lower, joint.upper)
+    )
+    return near + far
+
+
+def natural_key(name: str) -> tuple[object, ...]:
+    """Sort key that orders ``J2`` before ``J10``."""
+    return tuple(int(p) if p.isdigit() else p for p in re.split(r"(\d+)", name))
+
+
+def sort_modules(specs: Iterable[ModuleSpec]) -> list[ModuleSpec]:
+    """Modules in library order: by kind (base, joint, link, end effector), then natural name."""
+    return sorted(specs, key=lambda s: (KINDS.index(s.kind), natural_key(s.name)))

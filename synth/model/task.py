@@ -1,0 +1,572 @@
+"""Tasks: where the robot stands, what it carries from where to where, and what is in the way.
+
+A task is read from TOML (``synth task --write FILE`` writes the built-in one to start from).
+World-frame quantities are converted into the robot's base frame by the ``*_base`` helpers.
+Every problem in a task file raises one :class:`~synth.exceptions.TaskError` naming the field.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal, cast
+
+import numpy as np
+
+from synth.exceptions import TaskError
+from synth.model.costs import DEFAULT_OBJECTIVE, Objective, parse_objective
+from synth.model.files import MAX_TASK_BYTES, read_utf8
+from synth.model.limits import MAX_NAME, MAX_OBSTACLES, check_task, task_bound
+from synth.model.targets import IKSettings, Target
+from synth.model.transforms import rpy_matrix, transform
+
+Planner = Literal["proposed", "rrt", "cascade", "both"]
+PLANNERS: tuple[str, ...] = ("proposed", "rrt", "cascade", "both")
+CASCADE_PLANNERS: tuple[str, ...] = ("proposed", "rrtconnect", "bitstar")
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """A task position for the TCP, in the world frame.
+
+    Attributes:
+        position: [m], shape (3,).
+        rpy: TCP orientation [rad] (URDF roll-pitch-yaw), or None for position only.
+        tolerance: Largest position error accepted [m].
+        orientation_tolerance: Largest orientation error accepted [rad].
+    """
+
+    position: tuple[float, float, float]
+    rpy: tuple[float, float, float] | None = None
+    tolerance: float = 1e-4
+    orientation_tolerance: float = 1e-3
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """A spherical obstacle in the world frame (centre [m], radius [m])."""
+
+    center: tuple[float, float, float]
+    radius: float
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Settings of the obstacle stage (Sec. III-C and IV).
+
+    Attributes:
+        method: ``proposed`` (the avoidance planner alone), ``rrt`` (TS-RRT alone),
+            ``cascade`` (the planners of ``cascade`` in turn) or ``both`` (the cascade, with
+            TS-RRT beside it as the paper's baseline).
+        cascade: The obstacles stage's planners, in order: ``proposed``, then OMPL's
+            ``rrtconnect`` and ``bitstar`` in joint space; a composition passes when one solves it.
+        budget: Evaluations (configurations whose collision distances are computed) each OMPL
+            planner may spend on one composition; a deterministic measure of work.
+        goal_samples: Valid configurations wanted per target in the OMPL planners' start and
+            goal sets, searched from the kept IK solutions (also the search's random seeds).
+        extension: Margin by which an obstacle is extended to place intermediate points [m].
+        max_intermediate: Most intermediate points the avoidance planner may insert.
+        rrt_step: TS-RRT step in task space [m].
+        rrt_max_nodes: TS-RRT node budget.
+        rrt_max_samples: TS-RRT sample budget (samples whose IK or edge fails add no node).
+        rrt_goal_bias: Probability of sampling the goal in TS-RRT.
+        check_factor: The fine re-check uses dt / check_factor.
+    """
+
+    method: Planner = "both"
+    cascade: tuple[str, ...] = ("proposed", "rrtconnect")
+    budget: int = 10000
+    goal_samples: int = 32
+    extension: float = 0.15
+    max_intermediate: int = 6
+    rrt_step: float = 0.05
+    rrt_max_nodes: int = 500
+    rrt_max_samples: int = 2000
+    rrt_goal_bias: float = 0.1
+    check_factor: int = 10
+
+
+@dataclass(frozen=True)
+class Task:
+    """A synthesis task.
+
+    Attributes:
+        name: A label for reports.
+        base_position: P_b [m], world frame.
+        base_rpy: Base orientation [rad], world frame.
+        start: The start waypoint P_s.
+        goal: The goal waypoint P_g.
+        force: Force the payload exerts on the TCP [N], world frame.
+        moment: Moment the payload exerts on the TCP [N m], world frame.
+        module_gravity: Add the modules' own weight (their URDF masses) to the torque test.
+        gravity: Gravity [m/s^2], world frame (used with ``module_gravity``).
+        obstacles: Spheres (boxes are enclosed by their smallest sphere on load).
+        dt: Normalised time step of the paths (t in [0, 1]).
+        min_dof: Smallest DOF of the compositions.
+        max_dof: Largest DOF of the compositions.
+        ik: IK settings.
+        planner: Obstacle stage settings.
+        seed: Seed of every random choice (IK seeds, RRT samples).
+        source: Where the task came from (a path, or ``<built-in>``).
+        objective: How survivors are ranked (``[objective]``, :mod:`synth.model.costs`).
+    """
+
+    name: str
+    base_position: tuple[float, float, float]
+    base_rpy: tuple[float, float, float]
+    start: Waypoint
+    goal: Waypoint
+    force: tuple[float, float, float]
+    moment: tuple[float, float, float]
+    module_gravity: bool
+    gravity: tuple[float, float, float]
+    obstacles: tuple[Sphere, ...]
+    dt: float
+    min_dof: int
+    max_dof: int
+    ik: IKSettings
+    planner: PlannerSettings
+    seed: int
+    source: str = field(default="<task>", compare=False)
+    objective: Objective = DEFAULT_OBJECTIVE
+
+    # ---------------------------------------------------------------- frames
+
+    @cached_property
+    def T_world_base(self) -> np.ndarray:
+        """4x4 pose of the robot base in the world."""
+        return transform(self.base_position, self.base_rpy)
+
+    @cached_property
+    def load_base(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """(force [N], moment [N m], gravity [m/s^2] or None) in base axes, for eqs. (4-5).
+
+        The gravity is None unless ``module_gravity`` asks for the modules' own weight.
+        """
+        gravity = self.vector_base(self.gravity) if self.module_gravity else None
+        return self.vector_base(self.force), self.vector_base(self.moment), gravity
+
+    def point_base(self, p_world: tuple[float, float, float] | np.ndarray) -> np.ndarray:
+        """A world point in the base frame [m]."""
+        T = self.T_world_base
+        return T[:3, :3].T @ (np.asarray(p_world, dtype=float) - T[:3, 3])
+
+    def vector_base(self, v_world: tuple[float, float, float] | np.ndarray) -> np.ndarray:
+        """A world vector (force, moment, gravity) in base axes."""
+        return self.T_world_base[:3, :3].T @ np.asarray(v_world, dtype=float)
+
+    def target(self, waypoint: Waypoint) -> Target:
+        """The IK target of a waypoint, in the base frame."""
+        rotation = None
+        if waypoint.rpy is not None:
+            rotation = self.T_world_base[:3, :3].T @ rpy_matrix(waypoint.rpy)
+        return Target(self.point_base(waypoint.position), rotation)
+
+    def ik_settings(self, waypoint: Waypoint) -> IKSettings:
+        """The IK settings with the waypoint's tolerances."""
+        return replace(
+            self.ik,
+            tolerance=waypoint.tolerance,
+            orientation_tolerance=waypoint.orientation_tolerance,
+        )
+
+    @property
+    def distance_to_start(self) -> float:
+        """|P_s - P_b| [m]."""
+        return float(np.linalg.norm(np.subtract(self.start.position, self.base_position)))
+
+    @property
+    def distance_to_goal(self) -> float:
+        """d_b2g = |P_g - P_b| [m] (eq. 3's right-hand side)."""
+        return float(np.linalg.norm(np.subtract(self.goal.position, self.base_position)))
+
+    @property
+    def steps(self) -> int:
+        """Number of path samples: t = 0, dt, ..., 1."""
+        return round(1.0 / self.dt) + 1
+
+    # ---------------------------------------------------------------- loading
+
+    @classmethod
+    def load(cls, path: Path | str) -> Task:
+        """Read and validate a task file (TOML)."""
+        path = Path(path)
+        text = read_utf8(
+            path, MAX_TASK_BYTES, lambda problem: TaskError(path, "", f"the task file {problem}")
+        )
+        return cls.from_toml(text, source=str(path))
+
+    @classmethod
+    def from_toml(cls, text: str, source: str = "<task>") -> Task:
+        """Parse and validate task TOML text."""
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise TaskError(source, "", f"malformed TOML: {e}") from e
+        except RecursionError:
+            raise TaskError(source, "", "malformed TOML: nested too deeply") from None
+        except ValueError as e:  # e.g. an integer literal of more than 4300 digits
+            raise TaskError(source, "", f"malformed TOML: {e}") from None
+        return cls.from_dict(data, source=source)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "<task>") -> Task:
+        """Build and validate a task from a mapping with the TOML file's structure."""
+        task = _Parser(source).task(data)
+        check_task(task)
+        return task
+
+    @classmethod
+    def default(cls) -> Task:
+        """The seed paper's task (Sec. IV), the built-in default."""
+        return cls.from_toml(default_task_text(), source="<built-in>")
+
+    def is_default(self) -> bool:
+        """True when this task equals the built-in paper task."""
+        return self == Task.default()
+
+
+def default_task_text() -> str:
+    """The TOML text of the built-in task, with comments."""
+    return (
+        resources.files("synth.model").joinpath("data/paper_task.toml").read_text(encoding="utf-8")
+    )
+
+
+# --------------------------------------------------------------------------- validation
+
+_TOP = {
+    "name",
+    "seed",
+    "base",
+    "start",
+    "goal",
+    "payload",
+    "obstacles",
+    "path",
+    "dof",
+    "ik",
+    "planner",
+    "objective",
+}
+
+
+class _Parser:
+    def __init__(self, source: str):
+        self.source = source
+        self.large_tolerance = False  # [ik] large_tolerance = true lifts the 1 cm cap
+
+    def fail(self, name: str, problem: str) -> TaskError:
+        return TaskError(self.source, name, problem)
+
+    def table(
+        self,
+        data: Any,
+        name: str,
+        allowed: set[str],
+        required: set[str] = frozenset(),  # type: ignore[assignment]
+    ) -> Mapping[str, Any]:
+        if not isinstance(data, Mapping):
+            raise self.fail(name or "the file", f"must be a table, got {type(data).__name__}")
+        for key in data:
+            if key not in allowed:
+                key = key if key.isidentifier() and len(key) <= 60 else _short(key)
+                raise self.fail(
+                    f"{name}.{key}" if name else key,
+                    f"unknown key; valid keys: {', '.join(sorted(allowed))}",
+                )
+        for key in sorted(required):
+            if key not in data:
+                raise self.fail(f"{name}.{key}" if name else key, "is required")
+        return data
+
+    def number(
+        self,
+        value: Any,
+        name: str,
+        *,
+        minimum: float | None = None,
+        positive: bool = False,
+        maximum: float | None = None,
+    ) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(name, f"must be a number, got {_short(value)}")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise self.fail(name, f"must be a finite number, got {value}")
+        self.bounded(value, name)
+        value = float(value)
+        if positive and value <= 0:
+            raise self.fail(name, f"must be > 0, got {value:g}")
+        if minimum is not None and value < minimum:
+            raise self.fail(name, f"must be >= {minimum:g}, got {value:g}")
+        if maximum is not None and value > maximum:
+            raise self.fail(name, f"must be <= {maximum:g}, got {value:g}")
+        return value
+
+    def integer(self, value: Any, name: str, minimum: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(name, f"must be an integer, got {_short(value)}")
+        self.bounded(value, name)
+        if value < minimum:
+            raise self.fail(name, f"must be >= {minimum}, got {value}")
+        return value
+
+    def bounded(self, value: float, name: str) -> None:
+        """Refuse a number outside its field's bound (``synth.model.limits.TASK_BOUNDS``)."""
+        bound = task_bound(name, large_tolerance=self.large_tolerance)
+        if bound is None:
+            return
+        problem = bound.problem(value)
+        if problem is not None:
+            hint = ""
+            if name.endswith("tolerance") and not self.large_tolerance and value <= 1.0:
+                hint = " (set ik.large_tolerance = true if so loose a tolerance is intended)"
+            raise self.fail(name, problem + hint)
+
+    def string(self, value: Any, name: str) -> str:
+        if not isinstance(value, str):
+            raise self.fail(name, f"must be a string, got {_short(value)}")
+        if len(value) > MAX_NAME or not value.isprintable():
+            raise self.fail(
+                name, f"must be at most {MAX_NAME} printable characters, got {_short(value)}"
+            )
+        return value
+
+    def vector(self, value: Any, name: str) -> tuple[float, float, float]:
+        if not isinstance(value, list) or len(value) != 3:
+            raise self.fail(name, f"must be a list of 3 numbers, got {_short(value)}")
+        x, y, z = (self.number(v, f"{name}[{i}]") for i, v in enumerate(value))
+        return (x, y, z)
+
+    def waypoint(self, data: Any, name: str, ik: IKSettings) -> Waypoint:
+        t = self.table(
+            data, name, {"position", "rpy", "tolerance", "orientation_tolerance"}, {"position"}
+        )
+        rpy = self.vector(t["rpy"], f"{name}.rpy") if "rpy" in t else None
+        return Waypoint(
+            position=self.vector(t["position"], f"{name}.position"),
+            rpy=rpy,
+            tolerance=self.number(
+                t.get("tolerance", ik.tolerance), f"{name}.tolerance", positive=True
+            ),
+            orientation_tolerance=self.number(
+                t.get("orientation_tolerance", ik.orientation_tolerance),
+                f"{name}.orientation_tolerance",
+                positive=True,
+            ),
+        )
+
+    def obstacle(self, data: Any, name: str) -> Sphere:
+        t = self.table(data, name, {"type", "name", "center", "radius", "size", "rpy"}, {"center"})
+        kind = t.get("type", "sphere")
+        label = self.string(t.get("name", ""), f"{name}.name")
+        center = self.vector(t["center"], f"{name}.center")
+        if kind == "sphere":
+            for key in ("size", "rpy"):
+                if key in t:
+                    raise self.fail(f"{name}.{key}", "is for boxes; a sphere has center and radius")
+            if "radius" not in t:
+                raise self.fail(f"{name}.radius", "is required for a sphere")
+            return Sphere(center, self.number(t["radius"], f"{name}.radius", minimum=0.0), label)
+        if kind == "box":
+            if "radius" in t:
+                raise self.fail(f"{name}.radius", "is for spheres; a box has center, size, rpy")
+            if "size" not in t:
+                raise self.fail(f"{name}.size", "is required for a box (full edge lengths [m])")
+            size = self.vector(t["size"], f"{name}.size")
+            if min(size) <= 0:
+                raise self.fail(f"{name}.size", f"edge lengths must be > 0, got {list(size)}")
+            if "rpy" in t:
+                self.vector(t["rpy"], f"{name}.rpy")
+            # The smallest sphere around a box: its centre and half its diagonal (any rpy).
+            return Sphere(center, 0.5 * math.sqrt(sum(s * s for s in size)), label)
+        raise self.fail(f"{name}.type", f"unknown obstacle type {kind!r}; valid: sphere, box")
+
+    def task(self, data: Mapping[str, Any]) -> Task:
+        top = self.table(data, "", _TOP, {"start", "goal"})
+        name = self.string(top.get("name", "task"), "name")
+        seed = self.integer(top.get("seed", 0), "seed", 0)
+
+        ikt = self.table(
+            top.get("ik", {}),
+            "ik",
+            {
+                "seeds",
+                "max_iterations",
+                "patience",
+                "max_solutions",
+                "tolerance",
+                "orientation_tolerance",
+                "large_tolerance",
+            },
+        )
+        large = ikt.get("large_tolerance", False)
+        if not isinstance(large, bool):
+            raise self.fail("ik.large_tolerance", f"must be true or false, got {_short(large)}")
+        self.large_tolerance = large
+        defaults = IKSettings()
+        ik = IKSettings(
+            tolerance=self.number(
+                ikt.get("tolerance", defaults.tolerance), "ik.tolerance", positive=True
+            ),
+            orientation_tolerance=self.number(
+                ikt.get("orientation_tolerance", defaults.orientation_tolerance),
+                "ik.orientation_tolerance",
+                positive=True,
+            ),
+            seeds=self.integer(ikt.get("seeds", defaults.seeds), "ik.seeds", 1),
+            max_iterations=self.integer(
+                ikt.get("max_iterations", defaults.max_iterations), "ik.max_iterations", 1
+            ),
+            patience=self.integer(ikt.get("patience", defaults.patience), "ik.patience", 1),
+            max_solutions=self.integer(
+                ikt.get("max_solutions", defaults.max_solutions), "ik.max_solutions", 1
+            ),
+        )
+
+        base = self.table(top.get("base", {}), "base", {"position", "rpy"})
+        base_position = self.vector(base.get("position", [0.0, 0.0, 0.0]), "base.position")
+        base_rpy = self.vector(base.get("rpy", [0.0, 0.0, 0.0]), "base.rpy")
+        start = self.waypoint(top["start"], "start", ik)
+        goal = self.waypoint(top["goal"], "goal", ik)
+
+        payload = self.table(
+            top.get("payload", {}), "payload", {"force", "moment", "module_gravity", "gravity"}
+        )
+        module_gravity = payload.get("module_gravity", False)
+        if not isinstance(module_gravity, bool):
+            raise self.fail(
+                "payload.module_gravity", f"must be true or false, got {_short(module_gravity)}"
+            )
+
+        obstacles_data = top.get("obstacles", [])
+        if not isinstance(obstacles_data, list):
+            raise self.fail("obstacles", "must be an array of tables ([[obstacles]])")
+        if len(obstacles_data) > MAX_OBSTACLES:
+            raise self.fail(
+                "obstacles", f"holds {len(obstacles_data)} obstacles; at most {MAX_OBSTACLES}"
+            )
+        obstacles = tuple(self.obstacle(o, f"obstacles[{i}]") for i, o in enumerate(obstacles_data))
+        for i, sphere in enumerate(obstacles):
+            for label, wp in (("start", start), ("goal", goal)):
+                gap = math.dist(wp.position, sphere.center)
+                if gap < sphere.radius:
+                    raise self.fail(
+                        f"{label}.position",
+                        f"lies inside obstacles[{i}] (centre "
+                        f"{list(sphere.center)}, radius {sphere.radius:g} m, distance "
+                        f"{gap:.3f} m); move it or the obstacle",
+                    )
+
+        path = self.table(top.get("path", {}), "path", {"dt"})
+        dt = self.number(path.get("dt", 0.004), "path.dt", positive=True)
+        dof = self.table(top.get("dof", {}), "dof", {"min", "max"})
+        min_dof = self.integer(dof.get("min", 2), "dof.min", 1)
+        max_dof = self.integer(dof.get("max", 6), "dof.max", 1)
+        if max_dof < min_dof:
+            raise self.fail("dof.max", f"must be >= dof.min ({min_dof}), got {max_dof}")
+
+        pl = self.table(
+            top.get("planner", {}),
+            "planner",
+            {
+                "method",
+                "cascade",
+                "budget",
+                "goal_samples",
+                "extension",
+                "max_intermediate",
+                "rrt_step",
+                "rrt_max_nodes",
+                "rrt_max_samples",
+                "rrt_goal_bias",
+                "check_factor",
+            },
+        )
+        pd = PlannerSettings()
+        method = pl.get("method", pd.method)
+        if not isinstance(method, str) or method not in PLANNERS:
+            raise self.fail(
+                "planner.method",
+                f"unknown planner {_short(method)}; valid: {', '.join(PLANNERS)}",
+            )
+        cascade = pl.get("cascade", list(pd.cascade))
+        if (
+            not isinstance(cascade, list)
+            or not cascade
+            or any(c not in CASCADE_PLANNERS for c in cascade)
+            or len(set(cascade)) < len(cascade)
+        ):
+            raise self.fail(
+                "planner.cascade",
+                f"must be a list of distinct planners from {', '.join(CASCADE_PLANNERS)}, "
+                f"got {cascade!r}",
+            )
+        planner = PlannerSettings(
+            method=cast(Planner, method),
+            cascade=tuple(cascade),
+            budget=self.integer(pl.get("budget", pd.budget), "planner.budget", 1),
+            goal_samples=self.integer(
+                pl.get("goal_samples", pd.goal_samples), "planner.goal_samples", 0
+            ),
+            extension=self.number(
+                pl.get("extension", pd.extension), "planner.extension", minimum=0.0
+            ),
+            max_intermediate=self.integer(
+                pl.get("max_intermediate", pd.max_intermediate), "planner.max_intermediate", 0
+            ),
+            rrt_step=self.number(
+                pl.get("rrt_step", pd.rrt_step), "planner.rrt_step", positive=True
+            ),
+            rrt_max_nodes=self.integer(
+                pl.get("rrt_max_nodes", pd.rrt_max_nodes), "planner.rrt_max_nodes", 1
+            ),
+            rrt_max_samples=self.integer(
+                pl.get("rrt_max_samples", pd.rrt_max_samples), "planner.rrt_max_samples", 1
+            ),
+            rrt_goal_bias=self.number(
+                pl.get("rrt_goal_bias", pd.rrt_goal_bias),
+                "planner.rrt_goal_bias",
+                minimum=0.0,
+                maximum=1.0,
+            ),
+            check_factor=self.integer(
+                pl.get("check_factor", pd.check_factor), "planner.check_factor", 1
+            ),
+        )
+        return Task(
+            name=name,
+            base_position=base_position,
+            base_rpy=base_rpy,
+            start=start,
+            goal=goal,
+            force=self.vector(payload.get("force", [0.0, 0.0, 0.0]), "payload.force"),
+            moment=self.vector(payload.get("moment", [0.0, 0.0, 0.0]), "payload.moment"),
+            module_gravity=module_gravity,
+            gravity=self.vector(payload.get("gravity", [0.0, 0.0, -9.81]), "payload.gravity"),
+            obstacles=obstacles,
+            dt=dt,
+            min_dof=min_dof,
+            max_dof=max_dof,
+            ik=ik,
+            planner=planner,
+            seed=seed,
+            source=self.source,
+            objective=(
+                parse_objective(top["objective"], self.source)
+                if "objective" in top
+                else DEFAULT_OBJECTIVE
+            ),
+        )
+
+
+def _short(value: Any) -> str:
+    """A value for a message: its repr, cut to 60 characters."""
+    text = repr(value) if not isinstance(value, int) or abs(value) < 10**30 else "a huge integer"
+    return text if len(text) <= 60 else text[:57] + "..."

@@ -1,0 +1,181 @@
+"""Batched serial-chain kinematics: forward kinematics and TCP Jacobians of many chains at once.
+
+A :class:`ChainBatch` holds M chains with the same number n of joints, built from module specs
+(no URDF, no Pinocchio), in a structure-of-arrays layout with the batch on the last axis. Each
+joint is brought to turn about (or slide along) its local z axis by folding a constant rotation
+into the neighbouring fixed transforms, so one joint step costs a few vector operations.
+This is the kinematics of the IK screen (:func:`synth.physics.ik.solve_batch`); every solution it
+finds is verified on the composition's URDF with Pinocchio, and tests compare the two.
+
+Frames: positions are in the base frame [m]; ``q`` in [rad] (revolute) or [m] (prismatic).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from synth.model.composition import Composition
+from synth.model.module import ModuleSpec
+
+
+def _z_to_axis(axis: Sequence[float]) -> np.ndarray:
+    """A rotation Q (3x3) with Q @ e_z = axis (unit)."""
+    a = np.asarray(axis, dtype=float)
+    v = np.array([-a[1], a[0], 0.0])  # e_z x a
+    s, c = float(np.linalg.norm(v)), float(a[2])
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    K = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + K + (K @ K) * ((1.0 - c) / (s * s))
+
+
+@functools.lru_cache(maxsize=1024)
+def _pieces(spec: ModuleSpec) -> tuple[np.ndarray, np.ndarray]:
+    """(in -> z-aligned joint frame, joint child -> out); (I, in -> out) without a joint."""
+    if spec.joint is None:
+        return np.eye(4), spec.T_joint_out
+    Q = np.eye(4)
+    Q[:3, :3] = _z_to_axis(spec.joint.axis)
+    return spec.T_in_joint @ Q, Q.T @ spec.T_joint_out
+
+
+@dataclass(frozen=True)
+class ChainSpec:
+    """One composition as a chain of z-axis joints between fixed transforms.
+
+    Attributes:
+        fixed: (n+1, 4, 4): base -> joint 1 frame, joint i child -> joint i+1 frame, ...,
+            joint n child -> TCP.
+        prismatic: (n,) True for prismatic joints.
+        lower: (n,) lower limits [rad | m].
+        upper: (n,) upper limits [rad | m].
+    """
+
+    fixed: np.ndarray
+    prismatic: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @classmethod
+    def from_composition(cls, composition: Composition) -> ChainSpec:
+        fixed, prismatic, lower, upper = [], [], [], []
+        T = np.eye(4)
+        for spec in composition.modules:
+            head, tail = _pieces(spec)
+            if spec.joint is None:
+                T = T @ tail
+                continue
+            fixed.append(T @ head)
+            T = tail
+            prismatic.append(spec.joint.type == "prismatic")
+            lower.append(spec.joint.lower)
+            upper.append(spec.joint.upper)
+        fixed.append(T)
+        return cls(
+            np.array(fixed),
+            np.array(prismatic, dtype=bool),
+            np.array(lower, dtype=float),
+            np.array(upper, dtype=float),
+        )
+
+    @property
+    def n(self) -> int:
+        return len(self.prismatic)
+
+
+class ChainBatch:
+    """M chains of n joints in structure-of-arrays layout (batch on the last axis).
+
+    Attributes:
+        n: Joints per chain.
+        size: M.
+        R: (n+1, 3, 3, M) rotations of the fixed transforms.
+        p: (n+1, 3, M) translations of the fixed transforms [m].
+        prismatic: (n, M) bool.
+        lower: (n, M), upper: (n, M) joint limits.
+    """
+
+    def __init__(
+        self,
+        R: np.ndarray,
+        p: np.ndarray,
+        prismatic: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ):
+        self.R, self.p = R, p
+        self.prismatic, self.lower, self.upper = prismatic, lower, upper
+        self.n = prismatic.shape[0]
+        self.size = prismatic.shape[1]
+
+    @classmethod
+    def stack(cls, chains: Sequence[ChainSpec], repeat: int = 1) -> ChainBatch:
+        """A batch of the given chains (same n), each repeated ``repeat`` times in a row."""
+        fixed = np.repeat(np.stack([c.fixed for c in chains]), repeat, axis=0)  # (M, n+1, 4, 4)
+        R = np.ascontiguousarray(fixed[:, :, :3, :3].transpose(1, 2, 3, 0))
+        p = np.ascontiguousarray(fixed[:, :, :3, 3].transpose(1, 2, 0))
+        pris = np.repeat(np.stack([c.prismatic for c in chains]), repeat, axis=0).T.copy()
+        lower = np.repeat(np.stack([c.lower for c in chains]), repeat, axis=0).T.copy()
+        upper = np.repeat(np.stack([c.upper for c in chains]), repeat, axis=0).T.copy()
+        return cls(R, p, pris, lower, upper)
+
+    def take(self, index: np.ndarray) -> ChainBatch:
+        """The sub-batch of the chains at ``index``."""
+        return ChainBatch(
+            self.R[..., index],
+            self.p[..., index],
+            self.prismatic[:, index],
+            self.lower[:, index],
+            self.upper[:, index],
+        )
+
+    def forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """FK of every chain.
+
+        Args:
+            q: (n, M) joint positions (a batch of one chain takes any M).
+
+        Returns:
+            p_tcp (3, M), joint origins (n, 3, M), joint axes (n, 3, M), all in the base frame.
+        """
+        n, M = self.n, q.shape[1]
+        R = np.broadcast_to(self.R[0], (3, 3, M)).copy()
+        p = np.broadcast_to(self.p[0], (3, M)).copy()
+        origins = np.empty((n, 3, M))
+        axes = np.empty((n, 3, M))
+        for i in range(n):
+            origins[i] = p
+            axes[i] = R[:, 2]
+            qi, pris = q[i], self.prismatic[i]
+            c = np.where(pris, 1.0, np.cos(qi))
+            s = np.where(pris, 0.0, np.sin(qi))
+            x = R[:, 0] * c + R[:, 1] * s
+            y = R[:, 1] * c - R[:, 0] * s
+            R[:, 0], R[:, 1] = x, y
+            p += R[:, 2] * np.where(pris, qi, 0.0)
+            Rf, pf = self.R[i + 1], self.p[i + 1]
+            p += R[:, 0] * pf[0] + R[:, 1] * pf[1] + R[:, 2] * pf[2]
+            R = R[:, 0:1] * Rf[0][None] + R[:, 1:2] * Rf[1][None] + R[:, 2:3] * Rf[2][None]
+        return p, origins, axes
+
+    def jacobian(self, p_tcp: np.ndarray, origins: np.ndarray, axes: np.ndarray) -> np.ndarray:
+        """Position Jacobian columns d p_tcp / d q_i, shape (n, 3, M), from :meth:`forward`."""
+        r = p_tcp[None] - origins
+        cross = np.stack(
+            [
+                axes[:, 1] * r[:, 2] - axes[:, 2] * r[:, 1],
+                axes[:, 2] * r[:, 0] - axes[:, 0] * r[:, 2],
+                axes[:, 0] * r[:, 1] - axes[:, 1] * r[:, 0],
+            ],
+            axis=1,
+        )
+        return np.where(self.prismatic[:, None, :], axes, cross)
+
+    def levers(self, q: np.ndarray) -> np.ndarray:
+        """|p_tcp - o_i| [m] for configurations q (n, M), shape (n, M)."""
+        p_tcp, origins, _ = self.forward(q)
+        return np.sqrt(((p_tcp[None] - origins) ** 2).sum(axis=1))

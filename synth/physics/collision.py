@@ -1,0 +1,570 @@
+"""Collision model of a composition (Sec. III-C 1-4): Coal shapes in a Pinocchio geometry model.
+
+Bodies, in chain order: every module's own URDF collision cylinder, exactly as the
+composition's URDF has it (Coal ``Cylinder``: same radius, length and pose as the
+``<collision>`` element, on the same link), and, last, the paper's end effector: a sphere of
+the end-effector module's radius at the TCP (the payload). The union covers every collision
+shape of the exported URDF. Obstacles are spheres. Pairs: every body with every obstacle, and
+every two bodies whose modules are at least two apart in the chain (self collision;
+neighbouring modules overlap at their connector, so they are not paired). Values [m]: for
+a body-obstacle pair Coal's signed distance (negative: penetration depth); for a self pair a
+lower bound on the distance (below).
+
+The paper's collision types label the contacts: a body of the end-effector module (its
+cylinder or the TCP sphere) is an ``end_effector`` collision, a joint module's a ``joint``
+one, the base's or a link's a ``link`` one; two bodies, ``self``.
+
+Coal's distance between a sphere and a cylinder is closed form (measured equal to the
+point-to-solid-cylinder formula to 2e-15 m), so body-obstacle decisions are exact. Between
+two cylinders it runs GJK, about ten times a capsule pair's cost, and can overestimate: in
+two seeded runs of about 40,000 random pairs each, Coal's distance exceeded the
+separating-axis lower bound along its own witness direction by at most 0.92 mm (median
+5e-7 m; ``scripts/bench_collision.py``). So
+self pairs are screened with the capsules that enclose the cylinders (a lower bound, closed
+form), and only those within :data:`REFINE` get the cylinders' distance less
+:data:`SELF_MARGIN`.
+
+:meth:`CollisionModel.check_path` certifies a whole path, not just its samples. Along one
+cubic segment all joints move monotonically and in the same proportion, so between two
+samples the shapes of a pair move relative to each other by at most
+``delta = sum_j |dq_j| R_j`` (see :meth:`CollisionModel._sweep_weights`). A sample interval
+is free when every pair's value at both ends is at least its ``delta / 2`` plus its margin
+(:attr:`CollisionModel.margins`: SELF_MARGIN for two cylinders, so that the true distance
+stays above Coal's error, and the fine re-check's lower bounds stay positive): a cheap test
+on the closest pairs first, then pair by pair; intervals that fail are bisected until they
+pass, or until a sample is in contact.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Literal
+
+import coal
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from synth.physics.certify import certify
+from synth.physics.path import JointPath, sample_times
+from synth.physics.robot import Robot
+
+ContactKind = Literal["end_effector", "joint", "link", "self"]
+
+SELF_MARGIN = 1e-3
+"""[m] Coal's GJK distance between two cylinders less this is taken as a lower bound on
+their distance: more than the largest gap measured between Coal's distance and a proven
+lower bound (0.92 mm in two runs of about 40,000 random pairs,
+``scripts/bench_collision.py``; an empirical figure, not a proof)."""
+
+REFINE = 0.02
+"""[m] Self pairs whose enclosing capsules are closer than this get the cylinders' distance."""
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A sphere in the robot's base frame (centre [m], radius [m])."""
+
+    center: np.ndarray
+    radius: float
+    name: str
+
+
+@dataclass(frozen=True)
+class Body:
+    """One collision body of the robot.
+
+    Attributes:
+        index: Position in :attr:`CollisionModel.bodies`.
+        module: Position of its module in the composition (0 = base).
+        kind: ``base``, ``joint``, ``link`` or ``end_effector`` (the module's kind).
+        shape: ``cylinder`` (a module's URDF collision cylinder) or ``sphere`` (the TCP).
+        radius: [m].
+        length: Cylinder length [m] (0 for the sphere).
+        label: Readable name, e.g. ``link 2 (L1)``, ``TCP (EE2)``.
+        urdf_link: The URDF link whose ``<collision>`` this is (``tcp`` for the TCP sphere).
+    """
+
+    index: int
+    module: int
+    kind: str
+    shape: Literal["cylinder", "sphere"]
+    radius: float
+    length: float
+    label: str
+    urdf_link: str = ""
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A collision, or the closest approach, of one pair.
+
+    Attributes:
+        kind: The paper's collision type: ``end_effector``, ``joint``, ``link`` (the base
+            counts as a link) or ``self``.
+        body: The robot body.
+        other: The obstacle's name, or the other body's label for self collisions.
+        clearance: Signed distance between the two shapes [m] (negative: penetration).
+        obstacle: Index of the obstacle, or None for self collisions.
+    """
+
+    kind: ContactKind
+    body: str
+    other: str
+    clearance: float
+    obstacle: int | None
+
+    def describe(self) -> str:
+        """E.g. 'end effector (EE2) hits O1 (clearance -0.031 m)'."""
+        verb = "hits" if self.clearance < 0 else "touches"
+        return f"{self.body} {verb} {self.other} (clearance {self.clearance:.3f} m)"
+
+
+@dataclass(frozen=True)
+class PathCheck:
+    """The outcome of checking a path.
+
+    Attributes:
+        free: True when the path is certified collision-free.
+        contact: The first contact found, or None.
+        t: Normalised time of the first contact (nan when free).
+        q: Joint positions at the contact, or None.
+        min_clearance: Smallest signed distance at the samples of dt [m] (and at the
+            contact, when there is one).
+        samples: Configurations whose distances were computed.
+    """
+
+    free: bool
+    contact: Contact | None
+    t: float
+    q: np.ndarray | None
+    min_clearance: float
+    samples: int
+
+
+class CollisionModel:
+    """Coal shapes for one robot and a set of obstacles, with Pinocchio's geometry model.
+
+    Two geometry models share the shapes: one with the body-obstacle pairs, one with the
+    self-collision pairs, so that one call per model gives the closest pair of each kind.
+    ``pairs`` lists all pairs, the body-obstacle ones first.
+    """
+
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle]):
+        if robot.composition is None:
+            raise ValueError("the collision model needs a robot built from a composition")
+        self.robot = robot
+        self.obstacles = tuple(obstacles)
+        shapes, bodies = self._robot_shapes()
+        self.bodies = tuple(bodies)
+        n = len(bodies)
+        module = [b.module for b in bodies]
+        obstacle_pairs = [(b, j) for b in range(n) for j in range(len(self.obstacles))]
+        self_pairs = [
+            (a, b) for a in range(n) for b in range(a + 1, n) if module[b] - module[a] >= 2
+        ]
+        self.pairs: list[tuple[int, int]] = obstacle_pairs + [(a, -1 - b) for a, b in self_pairs]
+        cylinders = [b.shape == "cylinder" for b in bodies]
+        self._self_margin = np.array(
+            [SELF_MARGIN if cylinders[a] and cylinders[b] else 0.0 for a, b in self_pairs]
+        )
+        self.margins = np.concatenate([np.zeros(len(obstacle_pairs)), self._self_margin])
+        """Per pair of :attr:`pairs` [m]: what a certified interval keeps beyond its sweep,
+        so that the true distance between samples stays above Coal's GJK error."""
+
+        world = pin.GeometryModel()
+        for shape in shapes:
+            world.addGeometryObject(shape)
+        for j, obstacle in enumerate(self.obstacles):
+            world.addGeometryObject(
+                pin.GeometryObject(
+                    f"obstacle{j}",
+                    0,
+                    0,
+                    pin.SE3(np.eye(3), np.asarray(obstacle.center, dtype=float)),
+                    coal.Sphere(obstacle.radius),
+                )
+            )
+        for b, j in obstacle_pairs:
+            world.addCollisionPair(pin.CollisionPair(b, n + j))
+        capsules = [_enclosing_capsule(shape) for shape in shapes]
+        own = pin.GeometryModel()
+        for capsule in capsules:
+            own.addGeometryObject(capsule)
+        for a, b in self_pairs:
+            own.addCollisionPair(pin.CollisionPair(a, b))
+        every = pin.GeometryModel(world)  # + the capsules: every pair in one call
+        for capsule in capsules:
+            every.addGeometryObject(capsule)
+        offset = n + len(self.obstacles)
+        for a, b in self_pairs:
+            every.addCollisionPair(pin.CollisionPair(offset + a, offset + b))
+        self._world, self._world_data = world, pin.GeometryData(world)
+        self._own, self._own_data = own, pin.GeometryData(own)
+        self._every, self._every_data = every, pin.GeometryData(every)
+        self._shapes, self._self_pairs = shapes, self_pairs
+        self._self_values: np.ndarray | None = None  # refined self values at the last q
+        self.n_obstacle_pairs = len(obstacle_pairs)
+        self.weights = self._sweep_weights()
+
+    @cached_property
+    def _exact(self) -> pin.GeometryModel:
+        """The self pairs on the cylinders themselves (built when first refined)."""
+        exact = pin.GeometryModel()
+        for shape in self._shapes:
+            exact.addGeometryObject(shape)
+        for a, b in self._self_pairs:
+            exact.addCollisionPair(pin.CollisionPair(a, b))
+        return exact
+
+    @cached_property
+    def _exact_data(self) -> pin.GeometryData:
+        return pin.GeometryData(self._exact)
+
+    def _robot_shapes(self) -> tuple[list[pin.GeometryObject], list[Body]]:
+        """The modules' URDF collision cylinders, then the TCP sphere, as geometry objects
+        (placed in their carrier joint's frame, as ``pin.buildGeomFromUrdfString`` does)."""
+        robot, model = self.robot, self.robot.model
+        assert robot.composition is not None
+        shapes: list[pin.GeometryObject] = []
+        bodies: list[Body] = []
+        counters = {"joint": 0, "link": 0}
+        for shape in robot.bodies:
+            spec = robot.composition.modules[shape.module]
+            if shape.kind in counters:
+                counters[shape.kind] += 1
+                label = f"{shape.kind} {counters[shape.kind]} ({spec.name})"
+            else:
+                label = f"{shape.kind.replace('_', ' ')} ({spec.name})"
+            frame = model.frames[shape.frame_id]
+            bodies.append(
+                Body(
+                    len(bodies),
+                    shape.module,
+                    shape.kind,
+                    "cylinder",
+                    shape.radius,
+                    shape.length,
+                    label,
+                    frame.name,
+                )
+            )
+            shapes.append(
+                pin.GeometryObject(
+                    f"body{len(bodies) - 1}",
+                    frame.parentJoint,
+                    shape.frame_id,
+                    frame.placement * pin.SE3(shape.T_frame_cylinder),
+                    coal.Cylinder(shape.radius, shape.length),
+                )
+            )
+        end = robot.bodies[-1]
+        tcp = model.frames[robot.tcp_frame]
+        name = robot.composition.modules[end.module].name
+        bodies.append(
+            Body(
+                len(bodies),
+                end.module,
+                "end_effector",
+                "sphere",
+                end.radius,
+                0.0,
+                f"TCP ({name})",
+                tcp.name,
+            )
+        )
+        shapes.append(
+            pin.GeometryObject(
+                f"body{len(bodies) - 1}",
+                tcp.parentJoint,
+                robot.tcp_frame,
+                tcp.placement,
+                coal.Sphere(end.radius),
+            )
+        )
+        return shapes, bodies
+
+    def _sweep_weights(self) -> np.ndarray:
+        """W (n_pairs, nq): a pair's shapes move relative to each other by <= W @ |dq| [m].
+
+        Derivation. Along one cubic segment every joint moves monotonically, and a point p
+        of a body moves with ``dp/ds = sum_j qdot_j v_j(p)``, where ``|v_j| = 1`` for a
+        prismatic joint j and ``|v_j| = dist(p, axis_j) <= |p - o_j|`` for a revolute one
+        (o_j: the joint's origin, on its axis). Integrating, ``|p(s1) - p(s0)| <=
+        sum_j |dq_j| R_j`` with ``R_j >= |p - o_j|`` for every configuration and every point
+        of the body. Walking the chain from joint j to the body's carrier joint c,
+        ``|p - o_j| <= sum_{k=j}^{c-1} |o_{k+1} - o_k| + |p - o_c|``: each hop is the norm
+        of the next joint's placement (plus the largest |q_k| when joint k is prismatic, which
+        translates its child), and ``|p - o_c|`` is at most the farthest point of the shape
+        from o_c in c's frame (for a cylinder of centre m, axis a, half-length h, radius r:
+        ``sqrt((|v.a| + h)^2 + (|v - (v.a) a| + r)^2)`` with v = m - o_c; for a sphere
+        ``|m| + r``), plus the largest |q_c| when c is prismatic.
+
+        For a body-obstacle pair every joint up to the body's carrier counts; for a self
+        pair only the joints between the two carriers (the joints before move both bodies
+        rigidly, which leaves their distance unchanged), with the bound taken for the body
+        further out, whose points move relative to the nearer body's frame. Distances are
+        1-Lipschitz in the shapes' points, so a pair's distance changes by at most this.
+        """
+        model, robot = self.robot.model, self.robot
+        nq = robot.nq
+        if any(model.parents[i] != i - 1 for i in range(1, model.njoints)):
+            raise ValueError("the sweep bound assumes a serial chain")
+        travel = np.where(
+            robot.prismatic, np.maximum(np.abs(robot.lower), np.abs(robot.upper)), 0.0
+        )
+        # hop[k]: |o_{k+1} - o_k| over joint k's range (q indices), k = 0 .. nq - 2.
+        hop = np.array(
+            [
+                np.linalg.norm(model.jointPlacements[k + 2].translation) + travel[k]
+                for k in range(nq - 1)
+            ]
+        )
+        reach_out = np.concatenate([np.cumsum(hop[::-1])[::-1], [0.0]])  # sum_{k>=j} hop[k]
+        carrier = np.array([g.parentJoint for g in self._world.geometryObjects[: len(self.bodies)]])
+        extent = np.array(
+            [
+                _farthest(g, b) + (travel[c - 1] if c > 0 else 0.0)
+                for g, b, c in zip(self._world.geometryObjects, self.bodies, carrier, strict=False)
+            ]
+        )
+        # R[b, j] for q index j <= carrier[b] - 1: from joint j's origin to any point of b.
+        last = np.maximum(carrier - 1, 0)
+        R = reach_out[None, :nq] - reach_out[last][:, None] + extent[:, None]
+        R = np.where(robot.prismatic[None, :], 1.0, R)
+        pairs = np.array(self.pairs, dtype=int).reshape(-1, 2)
+        moved = np.where(pairs[:, 1] >= 0, pairs[:, 0], -1 - pairs[:, 1])  # the body that moves
+        first = np.where(pairs[:, 1] >= 0, 0, carrier[pairs[:, 0]])  # pin joint ids: q = id - 1
+        j = np.arange(nq)[None, :]
+        acting = (j >= first[:, None]) & (j < carrier[moved][:, None])
+        return np.where(acting, R[moved], 0.0)
+
+    # ---------------------------------------------------------------- distances
+
+    def clearances(self, q: npt.ArrayLike) -> tuple[float, int, float, int]:
+        """(closest body-obstacle distance [m], its pair, closest self value [m], its pair).
+
+        Pairs index :attr:`pairs`; a distance is inf (pair -1) when there is no such pair.
+        Self values are lower bounds on the distance of the two shapes (see
+        :meth:`_self_distances`).
+        """
+        model, data = self.robot.model, self.robot.data
+        d_world, i_world, d_own, i_own = np.inf, -1, np.inf, -1
+        q = np.asarray(q, dtype=float)
+        self._self_values = None
+        if self.n_obstacle_pairs:
+            i_world = pin.computeDistances(model, data, self._world, self._world_data, q)
+            d_world = self._world_data.distanceResults[i_world].min_distance
+        else:
+            pin.forwardKinematics(model, data, q)
+        if len(self.pairs) > self.n_obstacle_pairs:
+            d_own, k = self._self_distances()
+            i_own = self.n_obstacle_pairs + k
+        return d_world, i_world, d_own, i_own
+
+    def _self_distances(self) -> tuple[float, int]:
+        """The closest self value [m] and its self pair, at the joint placements in data.
+
+        Two cylinders' GJK distance costs about ten times a capsule's closed form, so the
+        capsules enclosing the cylinders (the same axis, the radius added at both ends)
+        screen first: their distance is a lower bound on the cylinders'. Pairs whose capsules
+        are within :data:`REFINE` [m] get the larger of that and Coal's distance of the
+        URDF's cylinders less :data:`SELF_MARGIN` (GJK can overestimate by up to the
+        measured 0.92 mm); every self value is so a lower bound on the true distance.
+        """
+        model, data = self.robot.model, self.robot.data
+        pin.updateGeometryPlacements(model, data, self._own, self._own_data)
+        k = pin.computeDistances(self._own, self._own_data)
+        closest = self._own_data.distanceResults[k].min_distance
+        if closest > REFINE:
+            return closest, k
+        values = np.array([r.min_distance for r in self._own_data.distanceResults])
+        pin.updateGeometryPlacements(model, data, self._exact, self._exact_data)
+        for i in np.flatnonzero(values <= REFINE):
+            exact = pin.computeDistance(self._exact, self._exact_data, int(i)).min_distance
+            values[i] = max(values[i], exact - self._self_margin[i])
+        self._self_values = values
+        k = int(np.argmin(values))
+        return float(values[k]), k
+
+    def nearest_points(self, pair: int) -> np.ndarray:
+        """The two closest points (2, 3) [m], base frame, of a pair of :attr:`pairs` at the
+        configuration of the last :meth:`clearances` call (the body's first). For a self pair
+        whose cylinders were not refined, those of the enclosing capsules."""
+        if pair < self.n_obstacle_pairs:
+            result = self._world_data.distanceResults[pair]
+        else:
+            k = pair - self.n_obstacle_pairs
+            refined = self._self_values is not None and self._self_values[k] <= REFINE
+            if refined:
+                result = self._exact_data.distanceResults[k]
+            else:
+                result = self._own_data.distanceResults[k]
+        return np.array([result.getNearestPoint1(), result.getNearestPoint2()])
+
+    def closest_along(self, Q: np.ndarray) -> np.ndarray:
+        """The smallest value over all pairs [m] at each configuration of Q (m, nq), shape
+        (m,) (inf without pairs): signed distances to the obstacles, lower bounds for self
+        pairs (see :meth:`clearances`)."""
+        if not self.pairs:
+            return np.full(len(Q), np.inf)
+        model, data, every, every_data = (
+            self.robot.model,
+            self.robot.data,
+            self._every,
+            self._every_data,
+        )
+        results = every_data.distanceResults
+        out = np.empty(len(Q))
+        for k, q in enumerate(Q):
+            # One call on the cylinders' obstacle pairs and the capsules' self pairs; the
+            # closest value is final unless it is a capsule pair within REFINE (refining
+            # only raises self values).
+            i = pin.computeDistances(model, data, every, every_data, q)
+            out[k] = results[i].min_distance
+            if i >= self.n_obstacle_pairs and out[k] <= REFINE:
+                d_world, _, d_own, _ = self.clearances(q)
+                out[k] = min(d_world, d_own)
+        return out
+
+    def distances(self, q: npt.ArrayLike) -> np.ndarray:
+        """The value of every pair of :attr:`pairs` at q [m], shape (n_pairs,): signed distances
+        for obstacle pairs, lower bounds on the distance for self pairs (see
+        :meth:`_self_distances`)."""
+        return self._distances_at(np.asarray(q, dtype=float))
+
+    def clearances_along(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Closest distances (m, 2) [obstacle, self] [m] and their pairs (m, 2) along Q (m, nq)."""
+        values = [self.clearances(q) for q in Q]
+        distances = np.array([(v[0], v[2]) for v in values]).reshape(-1, 2)
+        pairs = np.array([(v[1], v[3]) for v in values], dtype=int).reshape(-1, 2)
+        return distances, pairs
+
+    def contact(self, pair: int, clearance: float) -> Contact:
+        """The Contact of one pair of :attr:`pairs`."""
+        b, other = self.pairs[pair]
+        body = self.bodies[b]
+        if other < 0:
+            return Contact("self", body.label, self.bodies[-1 - other].label, clearance, None)
+        kind: ContactKind = "link"  # the base counts as a link
+        if body.kind == "end_effector":
+            kind = "end_effector"
+        elif body.kind == "joint":
+            kind = "joint"
+        obstacle = self.obstacles[other]
+        return Contact(kind, body.label, obstacle.name or f"obstacle {other + 1}", clearance, other)
+
+    def first_contact(self, q: npt.ArrayLike) -> Contact | None:
+        """The closest pair at q when it is in contact (value <= 0), else None."""
+        d_world, i_world, d_own, i_own = self.clearances(q)
+        if min(d_world, d_own) > 0.0:
+            return None
+        return self.contact(i_world, d_world) if d_world <= d_own else self.contact(i_own, d_own)
+
+    def sweep(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """Per pair, how far its shapes can move relative to each other from q0 to q1 along one
+        cubic segment [m], shape (n_pairs,)."""
+        return self.weights @ np.abs(q1 - q0)
+
+    def _distances_at(self, q: np.ndarray) -> np.ndarray:
+        self.clearances(q)
+        return self._read_all()
+
+    def _read_all(self) -> np.ndarray:
+        world = [r.min_distance for r in self._world_data.distanceResults]
+        if self._self_values is not None:
+            return np.concatenate([world, self._self_values])
+        return np.array(world + [r.min_distance for r in self._own_data.distanceResults])
+
+    # ---------------------------------------------------------------- paths
+
+    def check_path(self, path: JointPath, dt: float) -> PathCheck:
+        """Certify a path collision-free (see the module docstring), or find its first contact.
+
+        Args:
+            path: The joint path.
+            dt: Sample step in normalised time; the via points' times are added.
+        """
+        times = np.union1d(sample_times(dt), path.breaks)
+        Q = path.at(times)
+        D, pairs = self.clearances_along(Q)
+        count = len(times)
+        lowest = float(D.min())
+        in_contact = np.flatnonzero(D.min(axis=1) <= 0.0)
+        first_hit = int(in_contact[0]) if len(in_contact) else len(times)
+        split = self.n_obstacle_pairs
+        span = min(first_hit, len(times) - 1)
+        need = (np.abs(np.diff(Q[: span + 1], axis=0)) @ self.weights.T) / 2.0  # (span, pairs)
+        worst = np.stack(
+            [need[:, :split].max(axis=1, initial=0.0), need[:, split:].max(axis=1, initial=0.0)],
+            axis=1,
+        )
+        # The closest pairs of both ends clear the largest margin: the interval is free.
+        free = D - np.array([0.0, SELF_MARGIN])  # the largest margin of each kind
+        cleared = np.all(free[:span] >= worst, axis=1) & np.all(free[1 : span + 1] >= worst, axis=1)
+        full: dict[int, np.ndarray] = {}  # every pair's distance at a sample, when needed
+        for k in (int(i) for i in np.flatnonzero(~cleared)):
+            for j in (k, k + 1):
+                if j not in full:
+                    full[j] = self._distances_at(Q[j])
+            ends = np.vstack([full[k], full[k + 1]])
+            result = certify(
+                path, times[k : k + 2], ends, self._evaluate, self._holds, self._violates
+            )
+            count += 2 + result.evaluations
+            if not result.ok:
+                assert result.values is not None and result.q is not None
+                d = (
+                    result.values
+                    if result.end_values is None
+                    else np.minimum(result.values, result.end_values)
+                )
+                pair = int(np.argmin(d))
+                lowest = min(lowest, float(d[pair]))
+                return PathCheck(
+                    False, self.contact(pair, float(d[pair])), result.t, result.q, lowest, count
+                )
+        if first_hit < len(times):
+            d = D[first_hit]
+            which = int(np.argmin(d))
+            contact = self.contact(int(pairs[first_hit, which]), float(d[which]))
+            return PathCheck(False, contact, float(times[first_hit]), Q[first_hit], lowest, count)
+        return PathCheck(True, None, np.nan, None, lowest, count)
+
+    def _evaluate(self, Q: np.ndarray) -> np.ndarray:
+        return np.array([self._distances_at(q) for q in Q]).reshape(len(Q), len(self.pairs))
+
+    def _holds(self, d0: np.ndarray, d1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        need = (np.abs(q1 - q0) @ self.weights.T) / 2.0 + self.margins
+        return np.all(np.minimum(d0, d1) >= need, axis=1)
+
+    def _violates(self, d: np.ndarray) -> np.ndarray:
+        return d.min(axis=1, initial=np.inf) <= 0.0
+
+
+def _farthest(shape: pin.GeometryObject, body: Body) -> float:
+    """The largest distance [m] from the origin of the shape's joint frame to a point of it."""
+    placement = shape.placement
+    if body.shape == "sphere":
+        return float(np.linalg.norm(placement.translation)) + body.radius
+    v = placement.translation
+    a = placement.rotation[:, 2]
+    along = abs(float(v @ a))
+    across = float(np.linalg.norm(v - (v @ a) * a))
+    return float(np.hypot(along + body.length / 2, across + body.radius))
+
+
+def _enclosing_capsule(shape: pin.GeometryObject) -> pin.GeometryObject:
+    """The capsule around a cylinder (same axis, pose and radius), or the shape itself."""
+    geometry = shape.geometry
+    if not isinstance(geometry, coal.Cylinder):
+        return shape
+    return pin.GeometryObject(
+        shape.name,
+        shape.parentJoint,
+        shape.parentFrame,
+        shape.placement,
+        coal.Capsule(geometry.radius, 2 * geometry.halfLength),
+    )

@@ -1,0 +1,299 @@
+"""Inverse kinematics: limit-aware Levenberg-Marquardt, batched over chains and seeds.
+
+One algorithm, two implementations:
+
+* :func:`solve_batch` runs many chains and seeds at once on :class:`~synth.physics.chain.ChainBatch`
+  (the kinematics stage's screen over thousands of compositions);
+* :func:`solve` runs one :class:`~synth.physics.robot.Robot` through Pinocchio (the avoidance
+  planner, the RRT, refinement and the exhaustive reference search).
+
+The algorithm: each bounded joint (prismatic, or revolute with a range under 2 pi) moves
+through ``q = c + h sin(u)`` with ``c``, ``h`` the middle and half-range of its limits, so every
+iterate lies within the limits without clipping; a revolute joint with a full turn of range
+is wrapped into its range. The step is Levenberg-Marquardt with Sugihara's damping
+``lambda = 0.1 |e|^2 + 1e-4`` (``du = J^T (J J^T + lambda I)^-1 e``), capped in size. A seed
+stops on success (position error <= tolerance [m], orientation error <= its tolerance [rad]) or
+when its error has not improved by 1 % in ``patience`` iterations (a local minimum).
+"""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from synth.model.targets import IKSettings, Target
+from synth.physics.chain import ChainBatch
+from synth.physics.robot import Robot
+
+FULL_TURN = 2.0 * np.pi - 1e-9
+_DAMPING = 0.1  # lambda = _DAMPING * |e|^2 + _BIAS
+_BIAS = 1e-4  # [m^2]
+_IMPROVEMENT = 1e-2  # relative decrease of the error that counts as progress
+_MAX_STEP = 0.5  # largest |du| per iteration (inf-norm) [rad | m-equivalent]
+
+
+def seed_rng(seed: int, name: str) -> np.random.Generator:
+    """The random generator of one composition: depends only on the task seed and the name."""
+    return np.random.default_rng([seed, zlib.crc32(name.encode())])
+
+
+def draw_seeds(
+    lower: np.ndarray, upper: np.ndarray, count: int, rng: np.random.Generator
+) -> np.ndarray:
+    """``count`` seeds (count, n): the mid-range configuration, then uniform random ones."""
+    mid = (lower + upper) / 2.0
+    seeds = rng.uniform(lower, upper, size=(count, len(lower)))
+    seeds[0] = mid
+    return seeds
+
+
+class _Variables:
+    """The change of variables q <-> u for one set of limits (arrays broadcast over batches)."""
+
+    def __init__(self, lower: np.ndarray, upper: np.ndarray):
+        self.lower = lower
+        self.full = (upper - lower) >= FULL_TURN
+        self.bounded = ~self.full
+        self.mid = (upper + lower) / 2.0
+        self.half = (upper - lower) / 2.0
+
+    def to_u(self, q: np.ndarray) -> np.ndarray:
+        ratio = np.clip((q - self.mid) / self.half, -1.0, 1.0)
+        return np.where(self.bounded, np.arcsin(ratio), q)
+
+    def to_q(self, u: np.ndarray) -> np.ndarray:
+        return np.where(self.bounded, self.mid + self.half * np.sin(u), u)
+
+    def dq_du(self, u: np.ndarray) -> np.ndarray:
+        return np.where(self.bounded, self.half * np.cos(u), 1.0)
+
+    def wrap(self, u: np.ndarray) -> np.ndarray:
+        return np.where(self.full, (u - self.lower) % (2.0 * np.pi) + self.lower, u)
+
+
+def _cap(du: np.ndarray, axis: int) -> np.ndarray:
+    biggest = np.max(np.abs(du), axis=axis, keepdims=True)
+    return du * np.minimum(1.0, _MAX_STEP / np.maximum(biggest, 1e-300))
+
+
+# ------------------------------------------------------------------ batched (screen)
+
+
+def _solve_sym3(A: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Solve (3, 3, M) symmetric positive definite systems A y = r (r: (3, M))."""
+    a, b, c, d, e, f = A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2]
+    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
+    inv_det = 1.0 / (a * c00 + b * c01 + c * c02)
+    return np.stack(
+        [
+            (c00 * r[0] + c01 * r[1] + c02 * r[2]) * inv_det,
+            (c01 * r[0] + c11 * r[1] + c12 * r[2]) * inv_det,
+            (c02 * r[0] + c12 * r[1] + c22 * r[2]) * inv_det,
+        ]
+    )
+
+
+def solve_batch(
+    batch: ChainBatch, position: np.ndarray, q0: np.ndarray, settings: IKSettings
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Position IK for every chain of a batch from its seed.
+
+    Args:
+        batch: M chains.
+        position: The target p_base_target [m], shape (3,) or (3, M).
+        q0: Seeds, shape (n, M), within the limits.
+        settings: Tolerance, iteration cap and patience.
+
+    Returns:
+        q (n, M) the best iterate of each seed, error (M,) its position error [m], and
+        converged (M,) whether error <= tolerance.
+    """
+    M = batch.size
+    target = np.asarray(position, dtype=float).reshape(3, -1)
+    var = _Variables(batch.lower, batch.upper)
+    u = var.to_u(q0)
+    best_u = u.copy()
+    best = np.full(M, np.inf)
+    stall = np.zeros(M, dtype=np.int64)
+    active = np.arange(M)
+    sub, sub_var, sub_target = batch, var, target
+    for _ in range(settings.max_iterations):
+        ua = u[:, active]
+        p_tcp, origins, axes = sub.forward(sub_var.to_q(ua))
+        err = sub_target - p_tcp
+        norm = np.sqrt((err * err).sum(axis=0))
+        better = norm < best[active]
+        improved = norm < best[active] * (1.0 - _IMPROVEMENT)
+        best_u[:, active] = np.where(better, ua, best_u[:, active])
+        best[active] = np.where(better, norm, best[active])
+        stall[active] = np.where(improved, 0, stall[active] + 1)
+        keep = (norm > settings.tolerance) & (stall[active] < settings.patience)
+        if not keep.any():
+            break
+        if not keep.all():
+            active = active[keep]
+            sub = sub.take(keep)
+            sub_var = _Variables(sub.lower, sub.upper)
+            sub_target = sub_target[:, keep] if sub_target.shape[1] > 1 else sub_target
+            err, origins, axes, p_tcp, ua = (
+                err[:, keep],
+                origins[..., keep],
+                axes[..., keep],
+                p_tcp[:, keep],
+                ua[:, keep],
+            )
+            norm = norm[keep]
+        J = sub.jacobian(p_tcp, origins, axes) * sub_var.dq_du(ua)[:, None, :]  # (n, 3, m)
+        A = (J[:, :, None, :] * J[:, None, :, :]).sum(axis=0)  # (3, 3, m)
+        lam = _DAMPING * norm * norm + _BIAS
+        A[0, 0] += lam
+        A[1, 1] += lam
+        A[2, 2] += lam
+        y = _solve_sym3(A, err)
+        du = (J * y[None]).sum(axis=1)  # (n, m)
+        u[:, active] = sub_var.wrap(ua + _cap(du, axis=0))
+    q = var.to_q(best_u)
+    return q, best, best <= settings.tolerance
+
+
+# ------------------------------------------------------------------ one robot (Pinocchio)
+
+
+def _error(robot: Robot, q: np.ndarray, target: Target) -> tuple[np.ndarray, float, float]:
+    """(error vector, position error [m], orientation error [rad]) at q; FK left in data."""
+    pin.forwardKinematics(robot.model, robot.data, q)
+    oMf = pin.updateFramePlacement(robot.model, robot.data, robot.tcp_frame)
+    e_pos = target.position - oMf.translation
+    pos = float(np.sqrt(e_pos @ e_pos))
+    if target.rotation is None:
+        return e_pos, pos, 0.0
+    e_rot = pin.log3(target.rotation @ oMf.rotation.T)
+    return np.concatenate([e_pos, e_rot]), pos, float(np.sqrt(e_rot @ e_rot))
+
+
+def joint_variables(robot: Robot) -> _Variables:
+    """The robot's change of variables q <-> u (kept in ``robot.cache``)."""
+    key = "ik.variables"
+    var = robot.cache.get(key)
+    if var is None:
+        var = robot.cache[key] = _Variables(robot.lower, robot.upper)
+    assert isinstance(var, _Variables)
+    return var
+
+
+def _solve3(A: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Solve a symmetric positive definite 3x3 system in floats (faster than LAPACK here)."""
+    (a, b, c), (_, d, f), (_, _, g) = A.tolist()
+    r0, r1, r2 = e.tolist()
+    c00, c01, c02 = d * g - f * f, c * f - b * g, b * f - c * d
+    c11, c12, c22 = a * g - c * c, b * c - a * f, a * d - b * b
+    inv = 1.0 / (a * c00 + b * c01 + c * c02)
+    return np.array(
+        [
+            (c00 * r0 + c01 * r1 + c02 * r2) * inv,
+            (c01 * r0 + c11 * r1 + c12 * r2) * inv,
+            (c02 * r0 + c12 * r1 + c22 * r2) * inv,
+        ]
+    )
+
+
+def solve_from(
+    robot: Robot, target: Target, q0: npt.ArrayLike, settings: IKSettings
+) -> tuple[np.ndarray, float, float, bool]:
+    """IK of one robot from one seed (Pinocchio FK and Jacobian).
+
+    Returns:
+        (q, position error [m], orientation error [rad], success) of the best iterate.
+    """
+    model, data, tcp = robot.model, robot.data, robot.tcp_frame
+    var = joint_variables(robot)
+    q = np.clip(np.asarray(q0, dtype=float), robot.lower, robot.upper)
+    u = var.to_u(q)
+    rows = 3 if target.rotation is None else 6
+    best: tuple[np.ndarray, float, float] = (q, np.inf, np.inf)
+    best_score, stall = np.inf, 0
+    for _ in range(settings.max_iterations):
+        q = var.to_q(u)
+        J = pin.computeFrameJacobian(model, data, q, tcp, pin.LOCAL_WORLD_ALIGNED)  # and FK
+        oMf = data.oMf[tcp]
+        e = target.position - oMf.translation
+        pos = float(np.sqrt(e @ e))
+        rot = 0.0
+        if target.rotation is not None:
+            e_rot = pin.log3(target.rotation @ oMf.rotation.T)
+            rot = float(np.sqrt(e_rot @ e_rot))
+            e = np.concatenate([e, e_rot])
+        score = pos + rot
+        if score < best_score:
+            stall = 0 if score < best_score * (1.0 - _IMPROVEMENT) else stall + 1
+            best_score, best = score, (q, pos, rot)
+        else:
+            stall += 1
+        if pos <= settings.tolerance and rot <= settings.orientation_tolerance:
+            break
+        if stall >= settings.patience:
+            break
+        J = J[:rows] * var.dq_du(u)
+        A = J @ J.T
+        A[np.diag_indices(rows)] += _DAMPING * float(e @ e) + _BIAS
+        du = J.T @ (_solve3(A, e) if rows == 3 else np.linalg.solve(A, e))
+        u = var.wrap(u + _cap(du, axis=0))
+    q, pos, rot = best
+    ok = pos <= settings.tolerance and rot <= settings.orientation_tolerance
+    return q, pos, rot, ok
+
+
+def distinct(solutions: list[np.ndarray], q: np.ndarray, atol: float = 1e-3) -> bool:
+    """True when q differs from every solution by more than atol (inf-norm)."""
+    return all(np.max(np.abs(s - q)) > atol for s in solutions)
+
+
+def solve(
+    robot: Robot,
+    target: Target,
+    settings: IKSettings,
+    *,
+    seeds: npt.ArrayLike | None = None,
+    rng: np.random.Generator | None = None,
+    max_solutions: int | None = None,
+) -> list[np.ndarray]:
+    """Distinct IK solutions of one robot (multi-start), best first by position error.
+
+    Args:
+        robot: The robot.
+        target: Target in the base frame.
+        settings: IK settings; ``settings.seeds`` random seeds are drawn when ``seeds`` is None.
+        seeds: Seeds to start from (k, nq), tried in order.
+        rng: Generator for random seeds (a fixed default when None).
+        max_solutions: Stop after this many distinct solutions (``settings.max_solutions``).
+
+    Returns:
+        Solutions within the limits that meet the tolerances, verified by FK.
+    """
+    if seeds is None:
+        rng = rng if rng is not None else np.random.default_rng(0)
+        seeds = draw_seeds(robot.lower, robot.upper, settings.seeds, rng)
+    limit = settings.max_solutions if max_solutions is None else max_solutions
+    found: list[tuple[float, np.ndarray]] = []
+    for q0 in np.atleast_2d(np.asarray(seeds, dtype=float)):
+        q, pos, _, ok = solve_from(robot, target, q0, settings)
+        if ok and robot.within_limits(q) and distinct([s for _, s in found], q):
+            found.append((pos, q))
+            if len(found) >= limit:
+                break
+    return [q for _, q in sorted(found, key=lambda item: item[0])]
+
+
+def verify(robot: Robot, target: Target, q: np.ndarray, settings: IKSettings) -> tuple[bool, float]:
+    """Independent check of a solution by Pinocchio FK: (ok, position error [m])."""
+    _, pos, rot = _error(robot, np.asarray(q, dtype=float), target)
+    ok = (
+        pos <= settings.tolerance
+        and rot <= settings.orientation_tolerance
+        and robot.within_limits(q)
+    )
+    return ok, pos

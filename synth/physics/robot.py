@@ -1,0 +1,261 @@
+"""Robot: a composition's URDF loaded into Pinocchio, with the quantities the stages need.
+
+All positions and wrenches are expressed in the robot's base frame (the base module's ``in``
+frame, the URDF root); :class:`~synth.model.task.Task` converts world-frame task data into it.
+Joint positions ``q`` are in [rad] for revolute and [m] for prismatic joints, base to tip.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from synth.exceptions import ModelError
+from synth.model.assembly import TCP_LINK, assemble_urdf, module_prefix
+from synth.model.composition import Composition
+from synth.model.module import ModuleSpec
+
+
+@dataclass(frozen=True)
+class BodyShape:
+    """The collision cylinder of one module, attached to a Pinocchio frame.
+
+    Attributes:
+        module: Position of the module in the composition (0 = base).
+        kind: The module's kind (the collision model adds a sphere at the TCP for the end
+            effector, Sec. III-C).
+        frame_id: Pinocchio frame of the link that carries the cylinder.
+        T_frame_cylinder: 4x4 pose of the cylinder (axis z, centred) in that frame.
+        radius: [m].
+        length: [m].
+    """
+
+    module: int
+    kind: str
+    frame_id: int
+    T_frame_cylinder: np.ndarray
+    radius: float
+    length: float
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """Silence urdfdom's stderr chatter while Pinocchio parses (errors still raise)."""
+    try:
+        fd = os.dup(2)
+    except OSError:  # pragma: no cover - no stderr
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 2)
+            yield
+    finally:
+        os.dup2(fd, 2)
+        os.close(fd)
+
+
+class Robot:
+    """Pinocchio model of one composition (FK, Jacobian, static torques, collision bodies).
+
+    Attributes:
+        composition: The composition, when built from one.
+        urdf: The URDF text the model was built from.
+        model: The ``pin.Model``.
+        data: A ``pin.Data`` owned by this robot (not thread-safe).
+        nq: Number of joint positions (the DOF).
+        lower: Lower joint limits [rad | m], shape (nq,).
+        upper: Upper joint limits [rad | m], shape (nq,).
+        effort: Torque/force limits tau_max [N m | N], shape (nq,).
+        prismatic: True where a joint is prismatic, shape (nq,).
+        tcp_frame: Pinocchio frame id of the TCP.
+        bodies: The collision cylinders, base to end effector.
+    """
+
+    def __init__(self, urdf: str, composition: Composition | None = None):
+        self.composition = composition
+        self.urdf = urdf
+        try:
+            with _quiet_stderr():
+                self.model = pin.buildModelFromXML(urdf)
+        except (ValueError, RuntimeError) as e:
+            name = composition.name if composition else "the URDF"
+            raise ModelError(f"{name}: Pinocchio cannot build a model: {e}") from e
+        model = self.model
+        self.data = model.createData()
+        self.nq = model.nq
+        if model.nq != model.nv:
+            raise ModelError("synth supports revolute and prismatic joints only (nq == nv)")
+        self.lower = model.lowerPositionLimit.copy()
+        self.upper = model.upperPositionLimit.copy()
+        self.effort = model.effortLimit.copy()
+        self.prismatic = np.array(
+            [
+                model.joints[j].shortname().startswith("JointModelP")
+                for j in range(1, model.njoints)
+            ],
+            dtype=bool,
+        )
+        if not model.existFrame(TCP_LINK):
+            raise ModelError(f"the URDF has no '{TCP_LINK}' link")
+        self.tcp_frame = model.getFrameId(TCP_LINK)
+        self.bodies: tuple[BodyShape, ...] = self._bodies() if composition else ()
+        self.cache: dict[object, object] = {}
+        """Objects derived from this robot and a task (certifiers, collision models)."""
+
+    @classmethod
+    def from_composition(cls, composition: Composition) -> Robot:
+        """Assemble the composition's URDF and build its model."""
+        return cls(assemble_urdf(composition), composition)
+
+    def _bodies(self) -> tuple[BodyShape, ...]:
+        assert self.composition is not None
+        frames = {frame.name: i for i, frame in enumerate(self.model.frames)}
+        bodies = []
+        for position, spec in enumerate(self.composition.modules):
+            cylinder = spec.collision
+            frame = frames[module_prefix(position, spec) + cylinder.link]
+            bodies.append(
+                BodyShape(
+                    position,
+                    spec.kind,
+                    frame,
+                    cylinder.T_link_cylinder,
+                    cylinder.radius,
+                    cylinder.length,
+                )
+            )
+        return tuple(bodies)
+
+    # ------------------------------------------------------------------ kinematics
+
+    def _q(self, q: npt.ArrayLike) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.nq,):
+            raise ValueError(f"q must have shape ({self.nq},), got {q.shape}")
+        return q
+
+    def tcp_pose(self, q: npt.ArrayLike) -> np.ndarray:
+        """T_base_tcp: 4x4 pose of the TCP in the base frame."""
+        pin.framesForwardKinematics(self.model, self.data, self._q(q))
+        return self.data.oMf[self.tcp_frame].homogeneous.copy()
+
+    def tcp_position(self, q: npt.ArrayLike) -> np.ndarray:
+        """p_base_tcp [m], shape (3,)."""
+        pin.forwardKinematics(self.model, self.data, self._q(q))
+        return pin.updateFramePlacement(self.model, self.data, self.tcp_frame).translation.copy()
+
+    def jacobian(self, q: npt.ArrayLike) -> np.ndarray:
+        """TCP Jacobian (6, nq), rows (linear [m/unit q], angular [rad/unit q]) in base axes.
+
+        Pinocchio's ``LOCAL_WORLD_ALIGNED``: the velocity of the TCP point, axes of the base.
+        """
+        return pin.computeFrameJacobian(
+            self.model, self.data, self._q(q), self.tcp_frame, pin.LOCAL_WORLD_ALIGNED
+        ).copy()
+
+    def static_torques(
+        self,
+        q: npt.ArrayLike,
+        force: npt.ArrayLike,
+        moment: npt.ArrayLike = (0.0, 0.0, 0.0),
+        *,
+        gravity: npt.ArrayLike | None = None,
+    ) -> np.ndarray:
+        """Joint torques/forces that hold a wrench at the TCP, eqs. (4-5) [N m | N].
+
+        ``tau = g(q) - J(q)^T F`` with ``F = (force [N], moment [N m])``, the wrench the payload
+        exerts on the TCP in base axes. ``g(q)`` is the gravity of the module masses under
+        ``gravity`` [m/s^2, base frame], or zero when ``gravity`` is None (the paper's test).
+        Only magnitudes are compared with limits, so the sign convention is that of holding.
+        """
+        q = self._q(q)
+        J = pin.computeFrameJacobian(
+            self.model, self.data, q, self.tcp_frame, pin.LOCAL_WORLD_ALIGNED
+        )
+        tau = -(
+            J[:3].T @ np.asarray(force, dtype=float) + J[3:].T @ np.asarray(moment, dtype=float)
+        )
+        if gravity is not None:
+            self.model.gravity.linear = np.asarray(gravity, dtype=float)
+            tau = tau + pin.computeGeneralizedGravity(self.model, self.data, q)
+        return tau
+
+    def levers(self, q: npt.ArrayLike) -> np.ndarray:
+        """|p_tcp - o_i| [m]: the distance from each joint's origin to the TCP, shape (nq,)."""
+        pin.forwardKinematics(self.model, self.data, self._q(q))
+        p = pin.updateFramePlacement(self.model, self.data, self.tcp_frame).translation
+        origins = np.array([self.data.oMi[j].translation for j in range(1, self.model.njoints)])
+        return np.sqrt(((origins - p) ** 2).sum(axis=1))
+
+    def within_limits(self, q: npt.ArrayLike, tol: float = 1e-9) -> bool:
+        """True when lower - tol <= q <= upper + tol."""
+        q = self._q(q)
+        return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
+
+    def cylinder_poses(self, q: npt.ArrayLike) -> np.ndarray:
+        """Poses of the modules' collision cylinders in the base frame, shape (n_modules, 4, 4)."""
+        pin.framesForwardKinematics(self.model, self.data, self._q(q))
+        return np.array(
+            [self.data.oMf[b.frame_id].homogeneous @ b.T_frame_cylinder for b in self.bodies]
+        )
+
+    def segments(self, q: npt.ArrayLike) -> np.ndarray:
+        """End points of each module's cylinder axis in the base frame [m], shape (n, 2, 3)."""
+        poses = self.cylinder_poses(q)
+        half = np.array([b.length / 2 for b in self.bodies])[:, None]
+        centre, axis = poses[:, :3, 3], poses[:, :3, 2]
+        return np.stack([centre - half * axis, centre + half * axis], axis=1)
+
+    def joint_positions(self, q: npt.ArrayLike) -> np.ndarray:
+        """Mid-points of the joint modules (their cylinder centres) [m], shape (n_joints, 3)."""
+        poses = self.cylinder_poses(q)
+        return np.array([poses[i, :3, 3] for i, b in enumerate(self.bodies) if b.kind == "joint"])
+
+    def link_segments(self, q: npt.ArrayLike) -> np.ndarray:
+        """End points of the link modules' segments [m], shape (n_links, 2, 3)."""
+        segments = self.segments(q)
+        return segments[[i for i, b in enumerate(self.bodies) if b.kind == "link"]]
+
+    @cached_property
+    def lever_bounds(self) -> np.ndarray:
+        """L_i [m]: the chain beyond joint i lies within L_i of the joint's origin, shape (nq,).
+
+        The sum of the module lengths from joint i's module to the end effector (prismatic
+        joints at their maximum).
+        """
+        modules = self._modules()
+        return np.array(
+            [
+                sum(m.length for m in modules[k:])
+                for k, m in enumerate(modules)
+                if m.joint is not None
+            ]
+        )
+
+    @cached_property
+    def mass_beyond(self) -> np.ndarray:
+        """M_i [kg]: the mass of the modules from joint i's module to the end, shape (nq,)."""
+        modules = self._modules()
+        return np.array(
+            [sum(m.mass for m in modules[k:]) for k, m in enumerate(modules) if m.joint is not None]
+        )
+
+    def _modules(self) -> tuple[ModuleSpec, ...]:
+        if self.composition is None:
+            raise ModelError("this needs the composition the robot was built from")
+        return self.composition.modules
+
+    @property
+    def reach_length(self) -> float:
+        """Eq. (3) for the composition, prismatic joints at their maximum [m]."""
+        if self.composition is None:
+            raise ModelError("reach_length needs the composition the robot was built from")
+        return self.composition.reach_length

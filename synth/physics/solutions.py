@@ -1,0 +1,253 @@
+"""Solution sets: many distinct verified IK solutions of one composition at one target.
+
+The kinematics stage keeps at most ``max_solutions`` solutions per target, from a few random
+seeds. Later tests (payload, collisions, a planner's start and goal sets) need more of the
+target's solution set, and on a redundant arm that set is a manifold of self-motion. The
+sampler here:
+
+1. runs the batched screen (:func:`synth.physics.ik.solve_batch`) on one chain repeated over many
+   seeds (the given starts, then the mid-range configuration and uniform random ones);
+2. walks every solution found a random step along the null space of its TCP Jacobian and
+   projects the step back onto the target with the same IK, in rounds (a redundant arm's
+   self-motion manifold is covered by these walks, not only by the random seeds);
+3. keeps a solution only when it differs from every one seen before (as
+   :func:`synth.physics.ik.distinct`, vectorised), Pinocchio's FK on the composition's URDF
+   confirms it (:func:`synth.physics.ik.verify`: error within the tolerance, within the joint
+   limits) and it passes the caller's ``accept`` predicate (collision-free, payload held, ...).
+
+The screen is position-only; a target with an orientation is polished with the Pinocchio solver
+(:func:`synth.physics.ik.solve_from`) on the full 6-D error, and its walks use the 6-row Jacobian.
+Everything random comes from the caller's generator (e.g. :func:`synth.physics.ik.seed_rng` of the
+composition), so the same call returns the same set.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from synth.model.targets import IKSettings, Target
+from synth.physics.chain import ChainBatch, ChainSpec
+from synth.physics.ik import draw_seeds, joint_variables, solve_batch, solve_from, verify
+from synth.physics.robot import Robot
+
+Accept = Callable[[np.ndarray], bool]
+"""A predicate on a configuration q (nq,): True when it may be kept."""
+
+
+@dataclass(frozen=True)
+class SolutionSearch:
+    """What one search of a target's solution set found.
+
+    Attributes:
+        accepted: Distinct verified solutions that pass ``accept``, in the order found, each
+            (nq,) [rad | m].
+        rejected: Distinct verified solutions that ``accept`` refused (the same order).
+        tried: IK starts run (seeds plus null-space walks).
+        best_error: The smallest TCP position error [m] of any start (0 when one reached the
+            target): with no solution, how far the search came.
+    """
+
+    accepted: tuple[np.ndarray, ...]
+    rejected: tuple[np.ndarray, ...]
+    tried: int
+    best_error: float
+
+    @property
+    def verified(self) -> tuple[np.ndarray, ...]:
+        """Every distinct verified solution, accepted first."""
+        return self.accepted + self.rejected
+
+
+def chain_of(robot: Robot) -> ChainSpec:
+    """The robot's composition as a z-axis chain (kept in ``robot.cache``)."""
+    key = "solutions.chain"
+    chain = robot.cache.get(key)
+    if chain is None:
+        if robot.composition is None:
+            raise ValueError("the solution sampler needs a robot built from a composition")
+        chain = robot.cache[key] = ChainSpec.from_composition(robot.composition)
+    assert isinstance(chain, ChainSpec)
+    return chain
+
+
+def search_solutions(
+    robot: Robot,
+    target: Target,
+    settings: IKSettings,
+    rng: np.random.Generator,
+    count: int,
+    *,
+    starts: Sequence[npt.ArrayLike] = (),
+    accept: Accept | None = None,
+    seeds: int = 32,
+    rounds: int = 3,
+    step: tuple[float, float] = (0.2, 1.0),
+    separation: float = 1e-3,
+) -> SolutionSearch:
+    """Search a target's solution set until ``count`` solutions are accepted or the budget ends.
+
+    Args:
+        robot: The composition's Pinocchio model (built from a composition).
+        target: Target in the base frame (position, optional orientation).
+        settings: IK settings (tolerances, iterations).
+        rng: The generator of every random choice (seeds, walk directions and lengths).
+        count: Accepted solutions wanted.
+        starts: Configurations tried first (e.g. the kinematics stage's solutions), (nq,) each.
+        accept: Predicate a verified solution must pass (None: all pass).
+        seeds: Random seeds of the first round (the mid-range configuration is the first).
+        rounds: Null-space walk rounds after the seeds (0: seeds only); each round walks every
+            verified solution once (at most ``4 * seeds`` walks a round).
+        step: Range of a walk's length, the largest joint move [rad | m], drawn uniformly.
+        separation: Two solutions are distinct when they differ by more than this in some
+            joint [rad | m].
+
+    Returns:
+        The accepted and refused solutions, the number of IK starts and the best error.
+    """
+    chain = chain_of(robot)
+    accepted: list[np.ndarray] = []
+    rejected: list[np.ndarray] = []
+    first = [np.clip(np.asarray(s, dtype=float), robot.lower, robot.upper) for s in starts]
+    random = draw_seeds(robot.lower, robot.upper, seeds, rng) if seeds > 0 else np.empty((0, 0))
+    q0 = np.array(first + list(random)).reshape(-1, robot.nq)
+    tried, best_error = 0, np.inf
+    seen = _Seen(robot.nq, separation)
+    for round_ in range(rounds + 1):
+        if len(q0) == 0:
+            break
+        candidates, error = _project(robot, chain, target, settings, q0)
+        tried += len(q0)
+        best_error = min(best_error, error)
+        for q in candidates:
+            if not seen.add(q) or not verify(robot, target, q, settings)[0]:
+                continue
+            (accepted if accept is None or accept(q) else rejected).append(q)
+            if len(accepted) >= count:
+                return SolutionSearch(tuple(accepted), tuple(rejected), tried, 0.0)
+        if round_ == rounds:
+            break
+        origins = accepted + rejected
+        if len(origins) > 4 * seeds:
+            picks = rng.choice(len(origins), 4 * seeds, replace=False)
+            origins = [origins[i] for i in sorted(picks)]
+        q0 = _walk(robot, chain, target, origins, rng, step)
+    found = accepted or rejected
+    return SolutionSearch(tuple(accepted), tuple(rejected), tried, 0.0 if found else best_error)
+
+
+def sample_solutions(
+    robot: Robot,
+    target: Target,
+    settings: IKSettings,
+    rng: np.random.Generator,
+    count: int,
+    *,
+    starts: Sequence[npt.ArrayLike] = (),
+    accept: Accept | None = None,
+    seeds: int = 32,
+    rounds: int = 3,
+) -> list[np.ndarray]:
+    """Up to ``count`` distinct verified IK solutions at ``target`` that pass ``accept``.
+
+    The accepted solutions of :func:`search_solutions` (see there for the arguments).
+    """
+    found = search_solutions(
+        robot,
+        target,
+        settings,
+        rng,
+        count,
+        starts=starts,
+        accept=accept,
+        seeds=seeds,
+        rounds=rounds,
+    )
+    return list(found.accepted)
+
+
+class _Seen:
+    """The configurations seen so far, for a vectorised :func:`synth.physics.ik.distinct`."""
+
+    def __init__(self, nq: int, separation: float):
+        self._q = np.empty((64, nq))
+        self._count = 0
+        self._separation = separation
+
+    def add(self, q: np.ndarray) -> bool:
+        """Record q; False when it is within ``separation`` (inf-norm) of one seen before."""
+        seen = self._q[: self._count]
+        if self._count and np.min(np.max(np.abs(seen - q), axis=1)) <= self._separation:
+            return False
+        if self._count == len(self._q):
+            self._q = np.concatenate([self._q, np.empty_like(self._q)])
+        self._q[self._count] = q
+        self._count += 1
+        return True
+
+
+def _project(
+    robot: Robot, chain: ChainSpec, target: Target, settings: IKSettings, q0: np.ndarray
+) -> tuple[list[np.ndarray], float]:
+    """IK from every start (k, nq): (converged configurations, smallest position error [m]).
+
+    Position targets run batched on the chain; targets with an orientation are then polished
+    one by one with the Pinocchio solver on the 6-D error.
+    """
+    batch = ChainBatch.stack([chain], len(q0))
+    q, err, ok = solve_batch(batch, target.position, q0.T, settings)
+    best = float(err.min())
+    if target.rotation is None:
+        return [q[:, i].copy() for i in np.flatnonzero(ok)], best
+    polished = []
+    for i in np.argsort(err, kind="stable"):
+        start = q[:, i] if ok[i] else q0[i]
+        qi, pos, _, success = solve_from(robot, target, start, settings)
+        best = min(best, pos)
+        if success:
+            polished.append(qi)
+    return polished, best
+
+
+def _walk(
+    robot: Robot,
+    chain: ChainSpec,
+    target: Target,
+    origins: Sequence[np.ndarray],
+    rng: np.random.Generator,
+    step: tuple[float, float],
+) -> np.ndarray:
+    """One random step from each origin along the null space of its TCP Jacobian (3 rows, or 6
+    for a target with an orientation), wrapped or clipped into the limits: (k, nq). An arm without
+    redundancy has no null space and gets none."""
+    rows = 3 if target.rotation is None else 6
+    if robot.nq <= rows or not origins:
+        return np.empty((0, robot.nq))
+    Q = np.array(origins)
+    batch = ChainBatch.stack([chain], len(Q))
+    p_tcp, joint_origins, axes = batch.forward(Q.T)
+    J = batch.jacobian(p_tcp, joint_origins, axes)  # (n, 3, k), position rows
+    if rows == 6:
+        J = np.concatenate([J, np.where(batch.prismatic[:, None, :], 0.0, axes)], axis=1)
+    _, s, Vt = np.linalg.svd(J.transpose(2, 1, 0), full_matrices=True)  # Vt: (k, n, n)
+    null = np.ones((len(Q), robot.nq), dtype=bool)
+    null[:, :rows] = s <= 1e-9 * np.maximum(1.0, s[:, :1])
+    z = rng.standard_normal((len(Q), robot.nq)) * null
+    direction = np.einsum("ki,kij->kj", z, Vt)
+    size = np.max(np.abs(direction), axis=1, keepdims=True)
+    length = rng.uniform(step[0], step[1], size=(len(Q), 1))
+    moved = Q + direction * (length / np.maximum(size, 1e-300))
+    var = joint_variables(robot)
+    return np.clip(var.wrap(moved), robot.lower, robot.upper)  # full turns wrap, others clip
+
+
+def solution_pairs(
+    q_start: tuple[np.ndarray, ...], q_goal: tuple[np.ndarray, ...]
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """All (start, goal) solution pairs, the closest in joint space (inf-norm) first."""
+    pairs = list(itertools.product(q_start, q_goal))
+    return sorted(pairs, key=lambda p: float(np.max(np.abs(p[1] - p[0]))))

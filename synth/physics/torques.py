@@ -1,0 +1,201 @@
+"""Torques under the payload: holding torques (eq. 4), the limit test (eq. 5) and its certificate
+along a joint path.
+
+Along a path the torques are certified between samples, not only at them. Along one cubic segment
+every joint moves monotonically, in the same proportion, so over a sample interval the payload
+torque of revolute joint i, ``tau_i = -z_i . (r_i x f + n)`` with ``r_i`` from the joint to
+the TCP, changes by at most ``|f| (2 l_i A_i + B_i) + |n| A_i``, where ``A_i`` sums the
+revolute |dq_j| before joint i (how far its axis turns), ``B_i`` sums ``|dq_j| l_j`` from
+joint i on (how far the TCP moves relative to the joint), and ``l_i`` bounds ``|r_i|`` over
+the interval: its smaller end value (from :class:`~synth.physics.chain.ChainBatch`'s FK) plus
+``B_i``, tried when the chain length ``L_i`` as lever is not enough. A prismatic joint's
+``-z_i . f`` changes by at most ``|f| A_i``. The modules' weight, when asked for, adds the same
+terms with the weight beyond joint i and the chain length ``L_i`` as lever. An interval holds
+when ``(|tau_i(t_k)| + |tau_i(t_k+1)| + b_i) / 2 <= tau_max_i`` for every joint; intervals
+that do not are bisected (:mod:`synth.physics.certify`). Joint limits need no such care: a cubic
+segment between two configurations within the limits stays within them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from synth.model.task import Task
+from synth.physics.certify import certify
+from synth.physics.chain import ChainBatch, ChainSpec
+from synth.physics.path import JointPath, sample_times
+from synth.physics.robot import Robot
+
+LIMIT_RTOL = 1e-9
+"""Relative tolerance on torque limits: |tau| <= tau_max (1 + 1e-9) absorbs rounding."""
+
+
+def torque_ratio(tau: np.ndarray, effort: np.ndarray) -> np.ndarray:
+    """|tau_i| / tau_max_i per joint."""
+    return np.abs(tau) / effort
+
+
+def unit(robot: Robot, joint: int) -> str:
+    """The unit of a joint's torque: N m (revolute) or N (prismatic)."""
+    return "N" if robot.prismatic[joint] else "N m"
+
+
+def holding_torques(robot: Robot, task: Task, q: np.ndarray) -> np.ndarray:
+    """Joint torques/forces [N m | N] that hold the task's payload at q (base frame)."""
+    force, moment, gravity = task.load_base
+    return robot.static_torques(q, force, moment, gravity=gravity)
+
+
+def holds_payload(robot: Robot, task: Task, q: np.ndarray) -> bool:
+    """|tau_i| <= tau_max_i for every joint at q (eq. 5's test, relative tolerance 1e-9)."""
+    tau = holding_torques(robot, task, q)
+    return bool(np.all(np.abs(tau) <= robot.effort * (1.0 + LIMIT_RTOL)))
+
+
+def describe_excess(robot: Robot, tau: np.ndarray, where: str) -> str:
+    """'joint 3 needs 97.4 N m > 80 N m at the goal' for the most overloaded joint."""
+    ratio = torque_ratio(tau, robot.effort)
+    j = int(np.argmax(ratio))
+    u = unit(robot, j)
+    need, limit = abs(float(tau[j])), float(robot.effort[j])
+    digits = 1
+    while digits < 9 and f"{need:.{digits}f}" == f"{limit:.{digits}f}":
+        digits += 1
+    return f"joint {j + 1} needs {need:.{digits}f} {u} > {limit:g} {u} {where}"
+
+
+class TorqueCertifier:
+    """The bound of the module docstring for one robot and task."""
+
+    @classmethod
+    def of(cls, robot: Robot, task: Task) -> TorqueCertifier:
+        """The robot's certifier for the task (kept in ``robot.cache``)."""
+        key = ("torque", id(task))
+        certifier = robot.cache.get(key)
+        if certifier is None:
+            certifier = robot.cache[key] = cls(robot, task)
+        assert isinstance(certifier, TorqueCertifier)
+        return certifier
+
+    def __init__(self, robot: Robot, task: Task):
+        self.robot = robot
+        self.task = task
+        force, moment, gravity = task.load_base
+        radius = max(m.radius for m in robot.composition.modules) if robot.composition else 0.0
+        self.f = float(np.linalg.norm(force))
+        self.n = float(np.linalg.norm(moment))
+        self.weight = (
+            float(np.linalg.norm(gravity)) * robot.mass_beyond
+            if gravity is not None
+            else np.zeros(robot.nq)
+        )
+        self.L = robot.lever_bounds + radius
+        self.chain = (
+            ChainBatch.stack([ChainSpec.from_composition(robot.composition)])
+            if robot.composition
+            else None
+        )
+        self.revolute = ~robot.prismatic
+        self.limit = robot.effort * (1.0 + LIMIT_RTOL)
+
+    def _moves(self, dq: np.ndarray, lever: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        turn = dq * self.revolute
+        A = np.cumsum(turn, axis=1) - turn
+        B = np.cumsum((dq * np.where(self.robot.prismatic, 1.0, lever))[:, ::-1], axis=1)[:, ::-1]
+        return A, B
+
+    def bound(self, dq: np.ndarray, lever0: np.ndarray, lever1: np.ndarray) -> np.ndarray:
+        """b (k, nq) for |dq| (k, nq) over k intervals with TCP levers |r_i| at their ends [m]."""
+        A, B_global = self._moves(dq, self.L)
+        lever = np.minimum(np.minimum(lever0, lever1) + B_global, self.L)
+        _, B = self._moves(dq, lever)
+        payload = np.where(
+            self.robot.prismatic, self.f * A, self.f * (2.0 * lever * A + B) + self.n * A
+        )
+        weight = np.where(
+            self.robot.prismatic, self.weight * A, self.weight * (2.0 * self.L * A + B_global)
+        )
+        return payload + weight
+
+    def values(self, Q: np.ndarray) -> np.ndarray:
+        """Torques [N m | N] at configurations Q, shape (k, nq)."""
+        robot, task = self.robot, self.task
+        return np.array([holding_torques(robot, task, q) for q in Q]).reshape(len(Q), robot.nq)
+
+    def violates(self, tau: np.ndarray) -> np.ndarray:
+        """Rows whose torques exceed the limits, shape (k,)."""
+        return np.any(np.abs(tau) > self.limit, axis=1)
+
+    def _levers(self, Q: np.ndarray) -> np.ndarray:
+        """TCP levers (k, nq) [m] of revolute joints (prismatic entries are not used)."""
+        if len(Q) <= 8 or self.chain is None:  # Pinocchio is quicker for a few
+            return np.array([self.robot.levers(q) for q in Q]).reshape(Q.shape)
+        return self.chain.levers(Q.T).T
+
+    def holds(
+        self, tau0: np.ndarray, tau1: np.ndarray, q0: np.ndarray, q1: np.ndarray
+    ) -> np.ndarray:
+        """Whether each interval is certified from its ends, shape (k,): first with the chain
+        length as every lever, then, where that fails, with the levers at the ends."""
+        dq = np.abs(q1 - q0)
+        ends = np.abs(tau0) + np.abs(tau1)
+        L = np.broadcast_to(self.L, dq.shape)
+        ok = np.all((ends + self.bound(dq, L, L)) / 2.0 <= self.limit, axis=1)
+        redo = np.flatnonzero(~ok)
+        if len(redo):
+            b = self.bound(dq[redo], self._levers(q0[redo]), self._levers(q1[redo]))
+            ok[redo] = np.all((ends[redo] + b) / 2.0 <= self.limit, axis=1)
+        return ok
+
+
+def check_path(robot: Robot, task: Task, path: JointPath, dt: float) -> tuple[bool, str, float]:
+    """Limits at every sample of dt; torques certified over the whole path.
+
+    Returns:
+        (ok, reason, peak sampled torque ratio max |tau_i| / tau_max_i).
+    """
+    times = np.union1d(sample_times(dt), path.breaks)
+    Q = path.at(times)
+    outside = (robot.lower - 1e-9 > Q) | (robot.upper + 1e-9 < Q)
+    if outside.any():
+        k, j = np.argwhere(outside)[0]
+        return (
+            False,
+            (
+                f"joint {j + 1} at {Q[k, j]:.4f} leaves [{robot.lower[j]:.4f}, "
+                f"{robot.upper[j]:.4f}] at t = {times[k]:.3f}"
+            ),
+            np.inf,
+        )
+    certifier = TorqueCertifier.of(robot, task)
+    tau = certifier.values(Q)
+    over = np.flatnonzero(certifier.violates(tau))
+    if len(over):
+        k = over[0]
+        return (
+            False,
+            describe_excess(robot, tau[k], f"at t = {times[k]:.3f}"),
+            float(np.max(torque_ratio(tau[k], robot.effort))),
+        )
+    peak = float(np.max(torque_ratio(tau, robot.effort)))
+    result = certify(path, times, tau, certifier.values, certifier.holds, certifier.violates)
+    if result.ok:
+        return True, "", peak
+    assert result.values is not None
+    if result.violated:
+        return (
+            False,
+            describe_excess(robot, result.values, f"at t = {result.t:.4f}"),
+            max(peak, float(np.max(torque_ratio(result.values, robot.effort)))),
+        )
+    assert result.end_values is not None
+    ratio = np.maximum(np.abs(result.values), np.abs(result.end_values)) / robot.effort
+    j = int(np.argmax(ratio))
+    return (
+        False,
+        (
+            f"joint {j + 1} comes within {100 * (1 - ratio[j]):.2g} % of its limit near "
+            f"t = {result.t:.4f}, too close to certify between samples"
+        ),
+        peak,
+    )
