@@ -144,7 +144,7 @@ def test_link_dh_roles_match_design(library):
         (
             L1.replace('kind="link"', 'kind="joint"'),
             "<module",
-            "has 1 moving joint(s), this one has 0",
+            "has 1 to 4 moving joint(s), this one has 0",
         ),
         (
             J1.replace('<child link="${prefix}out"/>', '<child link="${prefix}elsewhere"/>'),

@@ -254,19 +254,17 @@ def _limit_problems(where: str, kin: Any, library: ModuleLibrary | None, name: s
     for position, module in enumerate(name.split("-")):
         if module not in library:
             return [f"{where}: module {module!r} is not in the library"]
-        spec = library[module].joint
-        if spec is None:
-            continue
-        joint_name = f"m{position}_{module}_{spec.name}"
-        joint = next((j for j in kin.urdf.robot.joints if j.name == joint_name), None)
-        if joint is None or joint.limit is None:
-            problems.append(f"{where}: joint {joint_name}: missing")
-            continue
-        for field in ("lower", "upper", "effort", "velocity"):
-            ours, theirs = getattr(spec, field), getattr(joint.limit, field)
-            if theirs is None or not math.isclose(ours, theirs, rel_tol=1e-12, abs_tol=1e-12):
-                problems.append(
-                    f"{where}: joint {joint_name} <limit {field}>: {theirs} differs from "
-                    f"the library's {ours:g}"
-                )
+        for spec in library[module].joints:
+            joint_name = f"m{position}_{module}_{spec.name}"
+            joint = next((j for j in kin.urdf.robot.joints if j.name == joint_name), None)
+            if joint is None or joint.limit is None:
+                problems.append(f"{where}: joint {joint_name}: missing")
+                continue
+            for field in ("lower", "upper", "effort", "velocity"):
+                ours, theirs = getattr(spec, field), getattr(joint.limit, field)
+                if theirs is None or not math.isclose(ours, theirs, rel_tol=1e-12, abs_tol=1e-12):
+                    problems.append(
+                        f"{where}: joint {joint_name} <limit {field}>: {theirs} differs from "
+                        f"the library's {ours:g}"
+                    )
     return problems

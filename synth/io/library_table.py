@@ -23,17 +23,17 @@ HEADER = [
 def module_row(spec: ModuleSpec) -> list[str]:
     """One row: name, kind, length (q = 0), reach length (eq. 3's term), diameter, joint type,
     effort, limits, mass, price."""
-    joint = spec.joint
-    if joint is None:
-        kinematics = ["-", "-", "-"]
-    elif joint.type == "revolute":
-        kinematics = [
-            "revolute",
-            f"{joint.effort:g} N m",
-            f"[{joint.lower:.4g}, {joint.upper:.4g}] rad",
-        ]
-    else:
-        kinematics = ["prismatic", f"{joint.effort:g} N", f"[{joint.lower:g}, {joint.upper:g}] m"]
+    columns: list[list[str]] = []
+    for joint in spec.joints:  # a module with several joints lists them with " + "
+        if joint.type == "revolute":
+            columns.append(
+                ["revolute", f"{joint.effort:g} N m", f"[{joint.lower:.4g}, {joint.upper:.4g}] rad"]
+            )
+        else:
+            columns.append(
+                ["prismatic", f"{joint.effort:g} N", f"[{joint.lower:g}, {joint.upper:g}] m"]
+            )
+    kinematics = [" + ".join(c) for c in zip(*columns, strict=True)] if columns else ["-"] * 3
     return [
         spec.name,
         spec.kind.replace("_", " "),

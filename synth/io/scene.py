@@ -468,6 +468,6 @@ def _joint_body(scene: RobotScene, joint: int) -> tuple[int, ...]:
     """The body of the module that carries moving joint ``joint`` (0-based)."""
     composition = scene.robot.composition
     assert composition is not None
-    movers = [k for k, m in enumerate(composition.modules) if m.joint is not None]
+    movers = [k for k, m in enumerate(composition.modules) for _ in m.joints]
     module = movers[joint]
     return tuple(i for i, b in enumerate(scene.collisions.bodies) if b.module == module)

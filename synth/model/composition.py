@@ -1,20 +1,26 @@
-"""Compositions: the serial structures of eq. (2), enumerated lazily in a fixed order.
+"""Compositions: serial chains whose connectors match, enumerated lazily in a fixed order.
 
-A composition is ``Base - Joint - Link - ... - Joint - Link - End effector`` with ``i >= 1``
-joint-link pairs. Its DOF is ``i`` plus the end effector's DOF. The enumeration order is:
-by number of pairs ``i`` ascending; within one ``i``, the product order of
-``(base, joint_1, link_1, ..., joint_i, link_i, end_effector)`` over the library order, the
-last position varying fastest. Indices ``k`` run from 1 to N.
+A composition is a base, intermediate modules and an end effector, each module's out connector
+mating with the next one's in connector, within the library's rules
+(:class:`~synth.model.connectors.ChainRules`, ``library.toml``) and a DOF range. The order is
+by number of modules, then lexicographic in library order (the base varying slowest, the end
+effector fastest); indices ``k`` run from 1 to N. Counting, ``at(k)`` and ``index_of`` use the
+dynamic programme of :class:`~synth.model.connectors.ChainCounter`, never a list.
+
+For the paper's library (implicit connectors) the compositions are eq. (2)'s
+``Base - Joint - Link - ... - Joint - Link - End effector`` with ``i >= 1`` joint-link pairs,
+ordered by ``i``, then by the product order of ``(base, joint_1, link_1, ..., end_effector)``
+with the last position fastest: the same order, and N is eq. (2)'s closed form.
 """
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 from synth.exceptions import CompositionError
+from synth.model.connectors import ChainCounter, ChainRules
 from synth.model.library import ModuleLibrary
 from synth.model.module import ModuleSpec
 
@@ -64,10 +70,11 @@ class Composition:
 class Enumeration:
     """All compositions of a library within a DOF range, in enumeration order.
 
-    Iterating is lazy (one composition at a time); ``len`` and ``at`` are closed-form.
+    Iterating is lazy (one composition at a time); ``len``, ``at`` and ``index_of`` count
+    without enumerating (the connector graph's dynamic programme).
 
     Attributes:
-        library: The module library.
+        library: The module library (its ``rules`` beyond the DOF range apply).
         min_dof: Smallest DOF, inclusive (>= 1).
         max_dof: Largest DOF, inclusive.
     """
@@ -77,15 +84,30 @@ class Enumeration:
     max_dof: int = 6
 
     def __post_init__(self) -> None:
-        if self.min_dof < 1 or self.max_dof < self.min_dof:
-            raise CompositionError(
-                f"DOF range [{self.min_dof}, {self.max_dof}] is empty; give 1 <= min_dof <= max_dof"
-            )
+        self.rules  # noqa: B018 - validates the range
+
+    @cached_property
+    def rules(self) -> ChainRules:
+        """The library's rules with this DOF range."""
+        return replace(self.library.rules, min_dof=self.min_dof, max_dof=self.max_dof)
+
+    @cached_property
+    def _counter(self) -> ChainCounter:
+        return ChainCounter(tuple(self.library), self.rules)
 
     @cached_property
     def _blocks(self) -> tuple[tuple[int, tuple[ModuleSpec, ...], int], ...]:
-        """Per number of pairs i: (i, end effectors allowed, count), in order."""
+        """Per number of pairs i of the paper's grammar: (i, end effectors allowed, count).
+
+        Raises:
+            CompositionError: The library declares connectors (no joint-link slots).
+        """
         lib = self.library
+        if not lib.paper_grammar:
+            raise CompositionError(
+                f"library {lib.name!r} declares connectors; this needs the paper's grammar "
+                "of joint-link pairs"
+            )
         b, j, n_links = len(lib.bases), len(lib.joints), len(lib.links)
         blocks = []
         for i in range(1, self.max_dof + 1):
@@ -95,102 +117,75 @@ class Enumeration:
         return tuple(blocks)
 
     def counts_by_dof(self) -> dict[int, int]:
-        """Number of compositions per DOF (the terms of eq. 2, split by end effector DOF)."""
-        lib = self.library
-        b, j, n_links = len(lib.bases), len(lib.joints), len(lib.links)
-        counts: dict[int, int] = {}
-        for i, ees, _ in self._blocks:
-            for e in ees:
-                counts[i + e.dof] = counts.get(i + e.dof, 0) + b * (j * n_links) ** i
-        return dict(sorted(counts.items()))
+        """Number of compositions per DOF (for the paper, the terms of eq. 2)."""
+        parts = tuple(self.library)
+        counts = {}
+        for dof in range(self.min_dof, self.max_dof + 1):
+            rules = replace(self.rules, min_dof=dof, max_dof=dof)
+            count = ChainCounter(parts, rules).size
+            if count:
+                counts[dof] = count
+        return counts
 
     @cached_property
     def size(self) -> int:
-        """Eq. (2): N = sum_i b * j^i * l^i * e (per end effector DOF); any size."""
-        return sum(count for _, _, count in self._blocks)
+        """N, the number of compositions; any size."""
+        return self._counter.size
 
     def __len__(self) -> int:
         """N, when it fits a machine integer (see :attr:`size`)."""
         return self.size
 
+    def _modules(self, chain: Sequence[int]) -> tuple[ModuleSpec, ...]:
+        parts = self._counter.parts
+        return tuple(parts[i] for i in chain)  # type: ignore[misc]
+
     def __iter__(self) -> Iterator[Composition]:
-        lib = self.library
-        k = 0
-        for i, ees, _ in self._blocks:
-            slots: list[Sequence[ModuleSpec]] = [lib.bases]
-            slots += [lib.joints, lib.links] * i
-            slots.append(ees)
-            for modules in itertools.product(*slots):
-                k += 1
-                yield Composition(k, modules)
+        for k, chain in enumerate(self._counter, start=1):
+            yield Composition(k, self._modules(chain))
 
     def at(self, index: int) -> Composition:
         """The composition with index k (1-based), computed without enumerating."""
-        if not 1 <= index <= self.size:
-            raise CompositionError(f"index {index} is out of range; valid: 1 to {self.size}")
-        lib = self.library
-        rest = index - 1
-        for i, ees, count in self._blocks:
-            if rest >= count:
-                rest -= count
-                continue
-            slots: list[Sequence[ModuleSpec]] = [lib.bases]
-            slots += [lib.joints, lib.links] * i
-            slots.append(ees)
-            picks = []
-            for slot in reversed(slots):
-                rest, r = divmod(rest, len(slot))
-                picks.append(slot[r])
-            return Composition(index, tuple(reversed(picks)))
-        raise AssertionError("unreachable")  # pragma: no cover
+        return Composition(index, self._modules(self._counter.unrank(index)))
 
     def index_of(self, modules: Sequence[ModuleSpec]) -> int:
-        """The enumeration index k of a module sequence, or 0 when it is outside the DOF range."""
-        lib = self.library
-        i = (len(modules) - 2) // 2
-        offset = 0
-        for block_i, ees, count in self._blocks:
-            if block_i != i:
-                offset += count
-                continue
-            slots: list[Sequence[ModuleSpec]] = [lib.bases]
-            slots += [lib.joints, lib.links] * i
-            slots.append(ees)
-            if modules[-1] not in ees:
-                return 0
-            rank = 0
-            for slot, module in zip(slots, modules, strict=True):
-                rank = rank * len(slot) + slot.index(module)
-            return offset + rank + 1
-        return 0
+        """The enumeration index k of a module sequence, or 0 when it is not a composition
+        of this enumeration (connectors, rules or DOF range)."""
+        names = [m.name for m in modules]
+        if any(self.library.modules.get(n) is not m for n, m in zip(names, modules, strict=True)):
+            return 0
+        try:
+            chain = self._counter.check(names)
+        except CompositionError:
+            return 0
+        return self._counter.rank(chain)
 
     def parse(self, name: str) -> Composition:
         """The composition named ``name`` (e.g. ``B-J1-L1-J1-L3-EE2``), with its index.
 
         Raises:
-            CompositionError: An unknown module, a wrong structure, or a DOF outside the range.
+            CompositionError: An unknown module, a wrong structure, connectors that do not
+                mate, a broken rule or a DOF outside the range.
         """
         composition = parse_composition(name, self.library)
-        index = self.index_of(composition.modules)
-        if index == 0:
-            raise CompositionError(
-                f"{name!r} has {composition.dof} DOF, outside the range "
-                f"[{self.min_dof}, {self.max_dof}]"
-            )
-        return Composition(index, composition.modules)
+        chain = self._counter.check([m.name for m in composition.modules])
+        return Composition(self._counter.rank(chain), composition.modules)
 
 
 def count_compositions(library: ModuleLibrary, min_dof: int = 2, max_dof: int = 6) -> int:
-    """Eq. (2): the number of compositions of ``library`` with DOF in [min_dof, max_dof]."""
+    """The number of compositions of ``library`` with DOF in [min_dof, max_dof] (eq. 2 for
+    the paper's library)."""
     return len(Enumeration(library, min_dof, max_dof))
 
 
 def parse_composition(name: str, library: ModuleLibrary) -> Composition:
-    """Parse a composition name into modules (index 0), checking the structure.
+    """Parse a composition name into modules (index 0), checking the structure, the
+    connectors and the library's rules other than the DOF range.
 
     Raises:
-        CompositionError: Names an unknown module or breaks
-            ``Base - (Joint - Link)+ - End effector``.
+        CompositionError: Names an unknown module, breaks the paper's
+            ``Base - (Joint - Link)+ - End effector`` (for its library), joins connectors
+            that do not mate or breaks a rule.
     """
     parts = name.strip().split(SEPARATOR)
     unknown = [p for p in parts if p not in library]
@@ -200,12 +195,17 @@ def parse_composition(name: str, library: ModuleLibrary) -> Composition:
             f"{library.name!r} has {', '.join(library.modules)}"
         )
     modules = tuple(library[p] for p in parts)
-    expected = ["base"] + ["joint", "link"] * max(1, (len(parts) - 2) // 2) + ["end_effector"]
-    kinds = [m.kind for m in modules]
-    if len(parts) < 4 or len(parts) % 2 or kinds != expected:
-        shown = "-".join(kinds)
-        raise CompositionError(
-            f"{name!r} is {shown}; a composition is base-(joint-link)"
-            "...-end_effector with at least one joint-link pair"
-        )
+    if library.paper_grammar:
+        expected = ["base"] + ["joint", "link"] * max(1, (len(parts) - 2) // 2) + ["end_effector"]
+        kinds = [m.kind for m in modules]
+        if len(parts) < 4 or len(parts) % 2 or kinds != expected:
+            shown = "-".join(kinds)
+            raise CompositionError(
+                f"{name!r} is {shown}; a composition is base-(joint-link)"
+                "...-end_effector with at least one joint-link pair"
+            )
+    dof = sum(m.dof for m in modules)
+    longest = library.rules.max_modules or max(2, len(parts))
+    rules = replace(library.rules, min_dof=1, max_dof=max(1, dof), max_modules=longest)
+    ChainCounter(tuple(library), rules).check(parts)
     return Composition(0, modules)

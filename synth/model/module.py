@@ -4,13 +4,20 @@ A module file is URDF XML inside a ``<module>`` root element (see ``modules_urdf
 
     <module name="J1" kind="joint" in="in" out="out">
       <description>...</description>
+      <connector name="proximal" frame="in" type="schunk" size="1" gender="f"/>  (optional)
+      <connector name="distal" frame="out" type="schunk" size="1" gender="m"/>
       <link name="${prefix}in"/> ... <joint name="${prefix}joint" type="revolute"> ...
     </module>
 
 Every link and joint name starts with ``${prefix}``, which assembly replaces by a unique prefix
-per module of a composition. The parser checks everything that Pinocchio and yourdfpy let
-through silently and raises one :class:`~synth.exceptions.ModuleError` per problem, naming the
-file, the element and what is valid.
+per module of a composition. A module that declares connectors has one on its in frame and one
+on its out frame (their poses are those frames); one that declares none gets the implicit
+connectors of the paper's grammar (:func:`synth.model.connectors.paper_connectors`). A module
+may hold several moving joints in series between its in and out frames.
+
+The parser checks everything that Pinocchio and yourdfpy let through silently and raises one
+:class:`~synth.exceptions.ModuleError` per problem, naming the file, the element and what is
+valid.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ from lxml import etree
 
 from synth.exceptions import ModuleError
 from synth.model import urdf_rules as rules
+from synth.model.connectors import GENDERS, Connector, Gender, paper_connectors
 from synth.model.files import MAX_MODULE_BYTES, decode_utf8, read_bytes
 from synth.model.transforms import axis_transform, transform
 
@@ -36,11 +44,11 @@ JointType = Literal["revolute", "prismatic"]
 
 KINDS: tuple[Kind, ...] = get_args(Kind)
 PREFIX = "${prefix}"
-_DOF: dict[str, tuple[int, ...]] = {
-    "base": (0,),
-    "joint": (1,),
-    "link": (0,),
-    "end_effector": (0, 1),
+_DOF: dict[str, tuple[int, int]] = {  # (fewest, most) moving joints by kind
+    "base": (0, 0),
+    "joint": (1, rules.MAX_MODULE_JOINTS),
+    "link": (0, 0),
+    "end_effector": (0, rules.MAX_MODULE_JOINTS),
 }
 _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 _LOCAL = re.compile(r"[A-Za-z0-9_]+\Z")
@@ -50,7 +58,7 @@ Vec3 = tuple[float, float, float]
 
 @dataclass(frozen=True)
 class JointSpec:
-    """The one moving joint of a module.
+    """A moving joint of a module.
 
     Attributes:
         name: Joint name without the prefix.
@@ -108,18 +116,23 @@ class ModuleSpec:
         in_link: Name (without prefix) of the proximal connector frame.
         out_link: Name (without prefix) of the distal connector frame; the TCP of an end
             effector.
-        joint: The moving joint, or ``None`` for bases, links and 0-DOF end effectors.
-        collision: The collision cylinder.
+        joints: The moving joints from the in frame to the out frame, proximal first (none
+            for bases and links).
+        collisions: The collision cylinders (exactly one in a module without connectors).
         mass: Total mass of the module's links [kg].
         length: Largest distance between the in and out frames over the joint range [m]
             (an upper bound for modules whose joint moves the out frame off a sphere); the
             module's term in the reach length of eq. (3).
-        T_in_joint: 4x4 pose of the joint frame in the in frame (identity without a joint).
-        T_joint_out: 4x4 pose of the out frame in the joint's child frame, or in the in frame
-            when there is no joint.
+        segments: The fixed 4x4 transforms between the joints: in frame -> joint 1 frame,
+            joint 1 child -> joint 2 frame, ..., last joint's child -> out frame
+            (``len(joints) + 1`` of them; one, in -> out, without a joint).
         template: The fragment's URDF elements with ``${prefix}`` placeholders.
         price: The module's price (the ``price`` attribute of ``<module>``, in the library's
             currency), or None when the file gives none.
+        in_connector: The connector on the in frame.
+        out_connector: The connector on the out frame.
+        declares_connectors: False when the connectors are the paper grammar's implicit
+            ones (the file declares none).
 
     Specs compare by identity: a library holds one spec per module.
     """
@@ -130,37 +143,70 @@ class ModuleSpec:
     description: str
     in_link: str
     out_link: str
-    joint: JointSpec | None
-    collision: Cylinder
+    joints: tuple[JointSpec, ...]
+    collisions: tuple[Cylinder, ...]
     mass: float
     length: float
-    T_in_joint: np.ndarray = field(repr=False)
-    T_joint_out: np.ndarray = field(repr=False)
+    segments: tuple[np.ndarray, ...] = field(repr=False)
     template: str = field(repr=False)
     price: float | None = None
+    in_connector: Connector = field(default=Connector("in", "in", "", ()), repr=False)
+    out_connector: Connector = field(default=Connector("out", "out", "", ()), repr=False)
+    declares_connectors: bool = False
 
     @property
     def dof(self) -> int:
-        """Degrees of freedom the module adds: 0 or 1."""
-        return 0 if self.joint is None else 1
+        """Degrees of freedom the module adds: its number of moving joints."""
+        return len(self.joints)
+
+    @property
+    def joint(self) -> JointSpec | None:
+        """The module's one moving joint, or None without one.
+
+        Raises:
+            ModuleError: The module holds several joints (use :attr:`joints`).
+        """
+        if len(self.joints) > 1:
+            raise ModuleError(self.path, f"holds {len(self.joints)} moving joints; use .joints")
+        return self.joints[0] if self.joints else None
+
+    @property
+    def collision(self) -> Cylinder:
+        """The first collision cylinder (the only one of a module without connectors)."""
+        return self.collisions[0]
+
+    @property
+    def T_in_joint(self) -> np.ndarray:
+        """4x4 pose of the first joint's frame in the in frame (identity without a joint)."""
+        return self.segments[0] if self.joints else np.eye(4)
+
+    @property
+    def T_joint_out(self) -> np.ndarray:
+        """4x4 pose of the out frame in the last joint's child frame (in the in frame
+        without a joint)."""
+        return self.segments[-1]
 
     @property
     def nominal_length(self) -> float:
-        """|p_in_out| at q = 0 (clipped into the joint range) [m]: Table I's length."""
-        q = 0.0 if self.joint is None else min(max(0.0, self.joint.lower), self.joint.upper)
+        """|p_in_out| at q = 0 (clipped into the joint ranges) [m]: Table I's length."""
+        q = [min(max(0.0, j.lower), j.upper) for j in self.joints]
         return float(np.linalg.norm(self.T_in_out(q)[:3, 3]))
 
     @property
     def radius(self) -> float:
-        """Radius of the module's collision cylinder [m]."""
-        return self.collision.radius
+        """The largest radius of the module's collision cylinders [m] (0 without one)."""
+        return max((c.radius for c in self.collisions), default=0.0)
 
-    def T_in_out(self, q: float = 0.0) -> np.ndarray:
-        """4x4 pose of the out frame in the in frame at joint position q [rad] or [m]."""
-        if self.joint is None:
-            return self.T_joint_out.copy()
-        motion = axis_transform(self.joint.type, self.joint.axis, q)
-        return self.T_in_joint @ motion @ self.T_joint_out
+    def T_in_out(self, q: float | Iterable[float] = 0.0) -> np.ndarray:
+        """4x4 pose of the out frame in the in frame at joint positions q [rad] or [m]
+        (one number for a module with one joint, one per joint otherwise)."""
+        values = [float(q)] * len(self.joints) if isinstance(q, int | float) else list(q)
+        if len(values) != len(self.joints):
+            raise ValueError(f"{self.name} has {len(self.joints)} joints, got {len(values)} q")
+        T = self.segments[0].copy()
+        for joint, value, segment in zip(self.joints, values, self.segments[1:], strict=True):
+            T = T @ axis_transform(joint.type, joint.axis, value) @ segment
+        return T
 
     def urdf(self, prefix: str) -> str:
         """The fragment's URDF elements with ``${prefix}`` replaced."""
@@ -347,11 +393,15 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
     joints: dict[str, etree._Element] = {}
     description = ""
     body: list[etree._Element] = []
+    declared: list[etree._Element] = []
     for child in root:
         if not isinstance(child.tag, str):  # comments, processing instructions
             continue
         if child.tag == "description":
             description = " ".join((child.text or "").split())
+            continue
+        if child.tag == "connector":
+            declared.append(child)
             continue
         if child.tag == "material":
             raise reader.fail(
@@ -361,7 +411,8 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
             )
         if child.tag not in ("link", "joint"):
             raise reader.fail(
-                f"unknown element <{child.tag}>; a module holds <description>, <link> and <joint>",
+                f"unknown element <{child.tag}>; a module holds <description>, <connector>, "
+                "<link> and <joint>",
                 child,
             )
         body.append(child)
@@ -473,47 +524,54 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
     while cursor != in_link:
         jname, cursor = parent_of[cursor]
         path_joints.insert(0, jname)
-    moving_on_path = [j for j in moving if j.name in path_joints]
-    if len(moving_on_path) != len(moving):
-        off = next(j.name for j in moving if j.name not in path_joints)
+    by_name = {j.name: j for j in moving}
+    off = [j.name for j in moving if j.name not in path_joints]
+    if off:
         raise reader.fail(
-            f"moving joint {PREFIX}{off} is not between the in and out frames", joints[off]
+            f"moving joint {PREFIX}{off[0]} is not between the in and out frames", joints[off[0]]
         )
-    if len(moving) not in _DOF[kind]:
-        valid = " or ".join(str(d) for d in _DOF[kind])
+    fewest, most = _DOF[kind]
+    if not fewest <= len(moving) <= most:
+        valid = str(fewest) if fewest == most else f"{fewest} to {most}"
         raise reader.fail(
             f"a {kind} module has {valid} moving joint(s), this one has {len(moving)}", root
         )
 
-    T_in_joint = np.eye(4)
-    T_joint_out = np.eye(4)
-    past = False
+    segments: list[np.ndarray] = []
+    ordered: list[JointSpec] = []
+    T = np.eye(4)
     for jname in path_joints:
         element = joints[jname]
-        T = reader.origin(element, _describe(element))
-        if moving and jname == moving[0].name:
-            T_in_joint = T_in_joint @ T
-            past = True
-        elif past:
-            T_joint_out = T_joint_out @ T
-        else:
-            T_in_joint = T_in_joint @ T
-    if not moving:
-        T_joint_out, T_in_joint = T_in_joint, np.eye(4)
+        T = T @ reader.origin(element, _describe(element))
+        if jname in by_name:
+            segments.append(T)
+            ordered.append(by_name[jname])
+            T = np.eye(4)
+    segments.append(T)
 
     mass = 0.0
     cylinders: list[Cylinder] = []
     for lname, element in links.items():
         mass += _check_link(reader, lname, element, cylinders)
-    if len(cylinders) != 1:
-        raise reader.fail(
-            f"a module needs exactly one <collision> cylinder (the collision stage "
-            f"checks it as the module's collision shape), found {len(cylinders)}",
-            root,
-        )
+    if declared:
+        in_connector, out_connector = _connectors(reader, declared, in_link, out_link)
+        if kind == "end_effector" and not cylinders:
+            raise reader.fail(
+                "an end effector needs at least one <collision> cylinder (the payload "
+                "sphere at the TCP takes its radius)",
+                root,
+            )
+    else:
+        in_connector, out_connector = paper_connectors(kind, in_link, out_link)
+        if len(cylinders) != 1:
+            raise reader.fail(
+                f"a module without connectors needs exactly one <collision> cylinder (the "
+                f"collision stage checks it as the module's collision shape), found "
+                f"{len(cylinders)}",
+                root,
+            )
 
-    joint = moving[0] if moving else None
-    length = _reach_length(T_in_joint, T_joint_out, joint)
+    length = _reach_length(segments, ordered)
     template = "\n".join(_strip(etree.tostring(e, encoding="unicode")) for e in body)
     return ModuleSpec(
         name=name,
@@ -522,15 +580,68 @@ def parse_module(path: Path | str, text: str | bytes | None = None) -> ModuleSpe
         description=description,
         in_link=in_link,
         out_link=out_link,
-        joint=joint,
-        collision=cylinders[0],
+        joints=tuple(ordered),
+        collisions=tuple(cylinders),
         mass=mass,
         length=length,
-        T_in_joint=T_in_joint,
-        T_joint_out=T_joint_out,
+        segments=tuple(segments),
         template=template,
         price=price,
+        in_connector=in_connector,
+        out_connector=out_connector,
+        declares_connectors=bool(declared),
     )
+
+
+def _connectors(
+    reader: _Reader, declared: list[etree._Element], in_link: str, out_link: str
+) -> tuple[Connector, Connector]:
+    """The (in, out) connectors a module declares: one on each of its in and out frames."""
+    found: dict[str, Connector] = {}
+    for element in declared:
+        name = reader.attr(element, "name")
+        if not _LOCAL.match(name) or len(name) > rules.MAX_ELEMENT_NAME:
+            raise reader.fail(
+                f"connector name must be letters, digits or '_', at most "
+                f"{rules.MAX_ELEMENT_NAME} characters, got {name!r:.60}",
+                element,
+            )
+        frame = reader.attr(element, "frame")
+        if frame not in (in_link, out_link):
+            raise reader.fail(
+                f"'frame' must be the module's in frame {in_link!r} or out frame "
+                f"{out_link!r}, got {frame!r:.60}",
+                element,
+            )
+        if frame in found:
+            raise reader.fail(f"a second connector on frame {frame!r}; give one each", element)
+        ctype = reader.attr(element, "type")
+        if not _LOCAL.match(ctype) or len(ctype) > rules.MAX_ELEMENT_NAME:
+            raise reader.fail(
+                f"connector type must be letters, digits or '_', got {ctype!r:.60}", element
+            )
+        text = element.get("size", "")
+        count = len(rules.split_vector(text))
+        if count > rules.MAX_CONNECTOR_SIZES:
+            raise reader.fail(
+                f"'size' holds at most {rules.MAX_CONNECTOR_SIZES} numbers, got {count}", element
+            )
+        size = reader.floats(element, "size", count) if count else ()
+        gender = element.get("gender", "h")
+        if gender not in GENDERS:
+            raise reader.fail(
+                f"'gender' must be m (male), f (female) or h (hermaphroditic), got {gender!r:.20}",
+                element,
+            )
+        found[frame] = Connector(name, frame, ctype, tuple(size), cast(Gender, gender))
+    missing = [f for f in (in_link, out_link) if f not in found]
+    if missing:
+        raise reader.fail(
+            f"no connector on frame {missing[0]!r}; a module that declares connectors "
+            "declares one on its in frame and one on its out frame",
+            declared[0],
+        )
+    return found[in_link], found[out_link]
 
 
 def _parse_xml(path: Path, data: bytes) -> etree._Element:
@@ -582,6 +693,10 @@ def _check_vocabulary(reader: _Reader, root: etree._Element) -> None:
             _check_attributes(reader, child, frozenset())
             if len(child):
                 raise reader.fail("<description> holds text only", child)
+        elif child.tag == "connector":
+            _check_attributes(reader, child, rules.CONNECTOR_ATTRIBUTES)
+            if len(child):
+                raise reader.fail("<connector> holds attributes only", child)
         elif "{" in child.tag:
             raise reader.fail(
                 f"namespaced element {child.tag} (e.g. XInclude) is not allowed", child
@@ -742,20 +857,26 @@ def _check_link(
     return mass
 
 
-def _reach_length(
-    T_in_joint: np.ndarray, T_joint_out: np.ndarray, joint: JointSpec | None
-) -> float:
-    """Upper bound of |p_in_out| over the joint range [m] (exact for the paper's modules)."""
-    if joint is None:
-        return float(np.linalg.norm(T_joint_out[:3, 3]))
-    near = float(np.linalg.norm(T_in_joint[:3, 3]))
+def _reach_length(segments: list[np.ndarray], joints: list[JointSpec]) -> float:
+    """Upper bound of |p_in_out| over the joint ranges [m] (exact for the paper's modules).
+
+    Without a joint, |p_in_out|; with one, the distance to the joint plus the largest distance
+    from it to the out frame; with several, the sum of the segments' lengths plus each
+    prismatic joint's largest travel (the triangle inequality).
+    """
+    norms = [float(np.linalg.norm(T[:3, 3])) for T in segments]
+    if len(joints) != 1:
+        return sum(norms) + sum(
+            max(abs(j.lower), abs(j.upper)) for j in joints if j.type == "prismatic"
+        )
+    (joint,) = joints
     if joint.type == "revolute":
-        return near + float(np.linalg.norm(T_joint_out[:3, 3]))
+        return norms[0] + norms[1]
     axis = np.asarray(joint.axis)
     far = max(
-        float(np.linalg.norm(T_joint_out[:3, 3] + axis * q)) for q in (joint.lower, joint.upper)
+        float(np.linalg.norm(segments[1][:3, 3] + axis * q)) for q in (joint.lower, joint.upper)
     )
-    return near + far
+    return norms[0] + far
 
 
 def natural_key(name: str) -> tuple[object, ...]:

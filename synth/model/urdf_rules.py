@@ -74,6 +74,12 @@ ELEMENTS: dict[str, dict[str, frozenset[str]]] = {
 
 TOP_ATTRIBUTES = {"link": frozenset({"name"}), "joint": frozenset({"name", "type"})}
 
+CONNECTOR_ATTRIBUTES: frozenset[str] = frozenset({"name", "frame", "type", "size", "gender"})
+"""Attributes of a ``<connector>`` (synth's element, removed from the assembled URDF)."""
+MAX_CONNECTOR_SIZES = 8  # numbers in a connector's ``size``
+MAX_MODULE_JOINTS = 4
+"""Most moving joints in one module (Schunk's Powerball modules hold two)."""
+
 REFUSED = {
     "mimic": "<mimic> is not supported: Pinocchio ignores it and ROS honours it, so the two "
     "would disagree on the robot; give each joint its own module",
@@ -98,6 +104,7 @@ NUMBER_BOUNDS: dict[tuple[str, str], tuple[float, float]] = {
     ("color", "rgba"): (0.0, 1.0),
     ("mass", "value"): (0.0, 1e4),  # [kg]
     **{("inertia", k): (-1e4, 1e4) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+    ("connector", "size"): (-1e6, 1e6),
     ("dynamics", "damping"): (0.0, 1e6),
     ("dynamics", "friction"): (0.0, 1e6),
     **{("calibration", k): (-1e3, 1e3) for k in ("rising", "falling", "reference_position")},

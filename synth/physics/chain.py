@@ -34,13 +34,18 @@ def _z_to_axis(axis: Sequence[float]) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=1024)
-def _pieces(spec: ModuleSpec) -> tuple[np.ndarray, np.ndarray]:
-    """(in -> z-aligned joint frame, joint child -> out); (I, in -> out) without a joint."""
-    if spec.joint is None:
-        return np.eye(4), spec.T_joint_out
-    Q = np.eye(4)
-    Q[:3, :3] = _z_to_axis(spec.joint.axis)
-    return spec.T_in_joint @ Q, Q.T @ spec.T_joint_out
+def _pieces(spec: ModuleSpec) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """The fixed transforms before each joint, each joint frame z-aligned (in -> joint 1,
+    joint 1 child -> joint 2, ...), and the last joint's child -> out (in -> out without
+    a joint)."""
+    heads = []
+    before = np.eye(4)  # the previous joint's z-alignment, undone on its child side
+    for joint, segment in zip(spec.joints, spec.segments, strict=False):
+        Q = np.eye(4)
+        Q[:3, :3] = _z_to_axis(joint.axis)
+        heads.append(before.T @ segment @ Q)
+        before = Q
+    return tuple(heads), before.T @ spec.segments[-1]
 
 
 @dataclass(frozen=True)
@@ -65,15 +70,14 @@ class ChainSpec:
         fixed, prismatic, lower, upper = [], [], [], []
         T = np.eye(4)
         for spec in composition.modules:
-            head, tail = _pieces(spec)
-            if spec.joint is None:
-                T = T @ tail
-                continue
-            fixed.append(T @ head)
-            T = tail
-            prismatic.append(spec.joint.type == "prismatic")
-            lower.append(spec.joint.lower)
-            upper.append(spec.joint.upper)
+            heads, tail = _pieces(spec)
+            for head, joint in zip(heads, spec.joints, strict=True):
+                fixed.append(T @ head)
+                T = np.eye(4)
+                prismatic.append(joint.type == "prismatic")
+                lower.append(joint.lower)
+                upper.append(joint.upper)
+            T = T @ tail
         fixed.append(T)
         return cls(
             np.array(fixed),

@@ -120,18 +120,18 @@ class Robot:
         frames = {frame.name: i for i, frame in enumerate(self.model.frames)}
         bodies = []
         for position, spec in enumerate(self.composition.modules):
-            cylinder = spec.collision
-            frame = frames[module_prefix(position, spec) + cylinder.link]
-            bodies.append(
-                BodyShape(
-                    position,
-                    spec.kind,
-                    frame,
-                    cylinder.T_link_cylinder,
-                    cylinder.radius,
-                    cylinder.length,
+            for cylinder in spec.collisions:
+                frame = frames[module_prefix(position, spec) + cylinder.link]
+                bodies.append(
+                    BodyShape(
+                        position,
+                        spec.kind,
+                        frame,
+                        cylinder.T_link_cylinder,
+                        cylinder.radius,
+                        cylinder.length,
+                    )
                 )
-            )
         return tuple(bodies)
 
     # ------------------------------------------------------------------ kinematics
@@ -236,7 +236,7 @@ class Robot:
             [
                 sum(m.length for m in modules[k:])
                 for k, m in enumerate(modules)
-                if m.joint is not None
+                for _ in m.joints  # a module's joints share its bound
             ]
         )
 
@@ -245,7 +245,7 @@ class Robot:
         """M_i [kg]: the mass of the modules from joint i's module to the end, shape (nq,)."""
         modules = self._modules()
         return np.array(
-            [sum(m.mass for m in modules[k:]) for k, m in enumerate(modules) if m.joint is not None]
+            [sum(m.mass for m in modules[k:]) for k, m in enumerate(modules) for _ in m.joints]
         )
 
     def _modules(self) -> tuple[ModuleSpec, ...]:
