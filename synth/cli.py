@@ -460,6 +460,53 @@ def report_command(
     typer.echo(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
 
 
+@app.command("import-modules")
+def import_modules_command(
+    modules: Annotated[Path, typer.Argument(help="A Timor/CoBRA module set (modules.json).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="The kit folder to write.")],
+    drop: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="A field whose facts may be left out (gearRatio, motorInertia, "
+            "limits.acceleration, ignore_collisions, header); repeat. They go to IMPORT.md.",
+            show_default=False,
+        ),
+    ] = None,
+    cap_infinite: Annotated[
+        float | None,
+        typer.Option(help="Replace infinite efforts and velocities by this value.", min=0.0),
+    ] = None,
+    balance_inertia: Annotated[
+        bool,
+        typer.Option(help="Raise inertias that break the triangle inequality until they hold."),
+    ] = False,
+    meshes: Annotated[
+        str, typer.Option(help="copy: mesh files into the kit; relative: name them in place.")
+    ] = "copy",
+) -> None:
+    """Convert a Timor/CoBRA module set into a synth module library (one file per module)."""
+    from synth.exceptions import KitImportError
+    from synth.model.library import load_library
+    from synth.model.timor import import_modules, write_kit
+
+    if meshes not in ("copy", "relative"):
+        raise typer.BadParameter("--meshes is copy or relative")
+    try:
+        result = import_modules(
+            modules, drop=drop or (), cap_infinite=cap_infinite, balance_inertia=balance_inertia
+        )
+    except KitImportError as e:
+        for line in e.problems:
+            typer.echo(f"error: {line}", err=True)
+        raise typer.Exit(1) from None
+    write_kit(result, output, meshes=meshes)
+    library = load_library(output)  # every module file loads, or the error names it
+    typer.echo(
+        f"wrote {len(library)} modules to {output} ({len(result.dropped)} fact(s) dropped, "
+        f"{len(result.adjusted)} value(s) adjusted: {output / 'IMPORT.md'})"
+    )
+
+
 def main() -> None:
     """Entry point of the ``synth`` command."""
     app(prog_name="synth")

@@ -44,6 +44,18 @@ class CompositionError(SynthError):
     """A composition name or module sequence is not valid for a library."""
 
 
+class KitImportError(SynthError):
+    """A module set (Timor/CoBRA ``modules.json``) holds facts synth cannot represent.
+
+    Attributes:
+        problems: One line per fact, each naming the file, the module and the field.
+    """
+
+    def __init__(self, problems: list[str]):
+        self.problems = list(problems)
+        super().__init__("\n".join(self.problems))
+
+
 class TaskError(SynthError):
     """A task file or task value is invalid.
 
