@@ -23,12 +23,13 @@ KITS = {
         {
             "drop": ("gearRatio", "motorInertia", "limits.acceleration", "ignore_collisions"),
             "balance_inertia": True,
+            "min_moving_mass": 0.001,
         },
         {"max_consecutive_links": 1, "max_modules": 7},
     ),
     "timor_primitives": (
         "geometric_primitive_modules/modules.json",
-        {"cap_infinite": 1000.0},
+        {"cap_infinite": 1000.0, "min_moving_mass": 0.001},
         {"max_consecutive_links": 1, "max_modules": 8},
     ),
 }

@@ -480,6 +480,10 @@ def import_modules_command(
         bool,
         typer.Option(help="Raise inertias that break the triangle inequality until they hold."),
     ] = False,
+    min_moving_mass: Annotated[
+        float | None,
+        typer.Option(help="Give massless bodies that a joint moves this mass [kg].", min=0.0),
+    ] = None,
     meshes: Annotated[
         str, typer.Option(help="copy: mesh files into the kit; relative: name them in place.")
     ] = "copy",
@@ -493,7 +497,11 @@ def import_modules_command(
         raise typer.BadParameter("--meshes is copy or relative")
     try:
         result = import_modules(
-            modules, drop=drop or (), cap_infinite=cap_infinite, balance_inertia=balance_inertia
+            modules,
+            drop=drop or (),
+            cap_infinite=cap_infinite,
+            balance_inertia=balance_inertia,
+            min_moving_mass=min_moving_mass,
         )
     except KitImportError as e:
         for line in e.problems:

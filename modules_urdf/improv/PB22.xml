@@ -28,6 +28,11 @@
     </collision>
   </link>
   <link name="${prefix}22_body_3">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="0.001"/>
+      <inertia ixx="4e-08" ixy="0" ixz="0" iyy="4e-08" iyz="0" izz="4e-08"/>
+    </inertial>
     <visual>
       <origin xyz="0 0 -0.0225" rpy="0 0 0"/>
       <geometry><cylinder radius="0.045" length="0.045"/></geometry>

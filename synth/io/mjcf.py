@@ -1,14 +1,17 @@
 """MJCF export: a composition's URDF compiled by MuJoCo's own URDF importer.
 
 synth does not translate URDF to MJCF itself: MuJoCo reads the composition's URDF (the one
-``synth export`` writes), with three compiler settings added in URDF's ``<mujoco>`` extension
+``synth export`` writes), with four compiler settings added in URDF's ``<mujoco>`` extension
 element, and writes its MJCF:
 
 * ``fusestatic="false"``: keep every link as a body, so the ``tcp`` body and each module's
   ``in``/``out`` frames survive (MuJoCo would fuse the bodies joined by fixed joints);
 * ``discardvisual="false"``: keep the visual geometry (MuJoCo drops it from URDF by default);
   visuals become geoms of group 1 that do not collide;
-* ``strippath="false"`` and the library's folder as ``meshdir``, so mesh files resolve.
+* ``strippath="false"`` and the library's folder as ``meshdir``, so mesh files resolve;
+* ``inertiafromgeom="false"``: masses and inertias come from the URDF's inertials only
+  (MuJoCo would give a link without one the mass of its geoms at density 1000, as imported
+  kits have massless connector bodies with geometry).
 
 MuJoCo refuses moving bodies without positive mass and inertia, so a model that compiles has
 positive inertias. Its XML writer prints numbers with 6 significant digits: the paper library's
@@ -39,7 +42,7 @@ def _mujoco() -> Any:
 
 def urdf_for_mujoco(urdf: str, mesh_dir: Path | None = None) -> str:
     """The URDF with MuJoCo's compiler settings for export in a ``<mujoco>`` element."""
-    options = 'fusestatic="false" discardvisual="false" strippath="false"'
+    options = 'fusestatic="false" discardvisual="false" strippath="false" inertiafromgeom="false"'
     if mesh_dir is not None:
         options += f' meshdir="{mesh_dir}"'
     match = _ROBOT_OPEN.search(urdf)

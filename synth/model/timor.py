@@ -141,6 +141,7 @@ def import_modules(
     drop: Iterable[str] = (),
     cap_infinite: float | None = None,
     balance_inertia: bool = False,
+    min_moving_mass: float | None = None,
 ) -> ImportResult:
     """Convert a Timor/CoBRA ``modules.json`` into synth fragments.
 
@@ -152,6 +153,9 @@ def import_modules(
         balance_inertia: Raise the two smaller principal moments of an inertia that breaks
             the triangle inequality (no rigid body has it) until it holds; False makes it an
             error.
+        min_moving_mass: The mass [kg] given to a massless body that a joint moves (with the
+            inertia of a solid sphere of 1 cm radius; MuJoCo refuses moving bodies without
+            mass); None keeps them massless.
 
     Raises:
         KitImportError: Every fact that cannot be represented (and is not dropped), and
@@ -185,6 +189,7 @@ def import_modules(
     for position, module in enumerate(modules):
         converter = _Module(source, module, position, problems, adjusted)
         converter.cap, converter.balance = cap_infinite, balance_inertia
+        converter.min_mass = min_moving_mass
         fragment = converter.convert()
         if fragment is None:
             continue
@@ -228,6 +233,7 @@ class _Module:
         self.source, self.data, self.problems, self.adjusted = source, data, problems, adjusted
         self.cap: float | None = None
         self.balance = False
+        self.min_mass: float | None = None
         header = data.get("header", {}) if isinstance(data, dict) else {}
         self.id = str(header.get("ID", position)) if isinstance(header, dict) else str(position)
         label = header.get("name", "") if isinstance(header, dict) else ""
@@ -449,10 +455,17 @@ class _Module:
             joint_lines.append(
                 self._joint(joint, where, links[parent], links[child], offset[parent] @ T_parent)
             )
+        moved = {child for _, child, joint in tree if joint.get("type") != "fixed"}
         for b, body in enumerate(bodies):
-            lines.append(
-                self._link(body, links[b], offset.get(b, np.eye(4)), f"bodies.{body.get('ID')}")
-            )
+            where = f"bodies.{body.get('ID')}"
+            if b in moved and self.min_mass is not None and body.get("mass", 0.0) == 0:
+                body = {**body, "mass": self.min_mass, "r_com": [0.0, 0.0, 0.0]}
+                body["inertia"] = (np.eye(3) * 0.4 * self.min_mass * 0.01**2).tolist()
+                self.adjusted.append(
+                    f"{self.source}: {self.where}: {where}.mass: 0 -> {self.min_mass:g} kg, "
+                    "a moving body (--min-moving-mass)"
+                )
+            lines.append(self._link(body, links[b], offset.get(b, np.eye(4)), where))
         in_origin = np.linalg.inv(T_in @ _ROT_X_PI)  # the in link is the fragment's root
         out_origin = offset[b_out] @ T_out
         lines.append('  <link name="${prefix}in"/>')
@@ -896,7 +909,7 @@ def _report(result: ImportResult, meshes: str) -> str:
         "",
         *([f"- {line}" for line in result.dropped] or ["none"]),
         "",
-        "## Values adjusted on request (--cap-infinite, --balance-inertia)",
+        "## Values adjusted on request (--cap-infinite, --balance-inertia, --min-moving-mass)",
         "",
         *([f"- {line}" for line in result.adjusted] or ["none"]),
         "",
