@@ -179,10 +179,11 @@ class ChainCounter:
     @functools.cached_property
     def _lengths(self) -> tuple[tuple[int, int], ...]:
         """(number of modules, number of chains) for every length up to the bound."""
-        return tuple(
-            (n, sum(self.completions(self._start(b), n - 1) for b in self._bases))
-            for n in range(2, self.max_modules + 1)
-        )
+        return tuple((n, self.count_of_length(n)) for n in range(2, self.max_modules + 1))
+
+    def count_of_length(self, n: int) -> int:
+        """The number of chains of exactly ``n`` modules."""
+        return sum(self.completions(self._start(b), n - 1) for b in self._bases)
 
     @functools.cached_property
     def size(self) -> int:
@@ -391,7 +392,7 @@ class ChainCounter:
     def rank(self, chain: Sequence[int]) -> int:
         """The 1-based index of a valid chain (see :meth:`check`)."""
         n = len(chain)
-        index = 1 + sum(count for m, count in self._lengths if m < n)
+        index = 1 + sum(self.count_of_length(m) for m in range(2, n))
         state: State | None = None
         for position, pick in enumerate(chain):
             branches = self._branch(state, n - 1 - position)
