@@ -25,7 +25,7 @@ KITS = {
             "balance_inertia": True,
             "min_moving_mass": 0.001,
         },
-        {"max_consecutive_links": 1, "max_modules": 7},
+        {"max_consecutive_links": 1, "max_modules": 6},
     ),
     "timor_primitives": (
         "geometric_primitive_modules/modules.json",
