@@ -172,3 +172,17 @@ def _kit(name: str):
     from synth.model.library import load_library
 
     return load_library(shipped_libraries_root() / name)
+
+
+@pytest.mark.parametrize("links", [0, 1, 2])
+def test_improv_count_equals_brute_force(links):
+    """IMPROV's chains of at most 4 modules: the counter against every module sequence."""
+    parts = tuple(_kit("improv"))
+    rules = ChainRules(min_dof=1, max_dof=6, max_modules=4, max_consecutive_links=links)
+    brute = sum(
+        _valid(chain, rules)  # type: ignore[arg-type]
+        for n in range(2, 5)
+        for chain in itertools.product(parts, repeat=n)
+    )
+    assert ChainCounter(parts, rules).size == brute
+    assert brute > 0
