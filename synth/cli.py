@@ -49,7 +49,7 @@ LibraryOption = Annotated[
     typer.Option(
         "--library",
         "-l",
-        help="Folder of module files (default: the shipped 'paper' library).",
+        help="Folder of module files, or a shipped library's name (paper, improv, timor_primitives; default: paper).",
         show_default=False,
     ),
 ]

@@ -79,3 +79,8 @@ def test_mjcf_round_trip_on_100_compositions(kit):
         # mass within 5e-6 relative, so their sum too
         assert model.body_mass.sum() == pytest.approx(pin_mass, rel=5e-6)
     assert worst <= 1e-9
+
+
+def test_a_shipped_kit_loads_by_name():
+    assert load_library("improv").path == shipped_libraries_root() / "improv"
+    assert len(load_library("timor_primitives")) == 10

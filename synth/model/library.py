@@ -91,7 +91,8 @@ class ModuleLibrary:
 
     @classmethod
     def load(cls, path: Path | str | None = None) -> ModuleLibrary:
-        """Load every ``*.xml`` module file of a folder (the shipped library when None).
+        """Load every ``*.xml`` module file of a folder (the shipped library when None; a
+        bare name that is not a folder here names a shipped library: ``improv``).
 
         Raises:
             LibraryError: The folder is missing or empty, two files define the same module,
@@ -99,6 +100,9 @@ class ModuleLibrary:
             ModuleError: A module file is invalid (the first one found, in file name order).
         """
         folder = shipped_libraries_root() / DEFAULT_LIBRARY if path is None else Path(path)
+        if not folder.exists() and len(folder.parts) == 1:  # a shipped library by name
+            shipped = shipped_libraries_root() / folder
+            folder = shipped if shipped.is_dir() else folder
         if not folder.is_dir():
             raise LibraryError(
                 f"{folder}: not a folder; --library takes a folder of module files (*.xml)"
