@@ -49,7 +49,8 @@ LibraryOption = Annotated[
     typer.Option(
         "--library",
         "-l",
-        help="Folder of module files, or a shipped library's name (paper, improv, timor_primitives; default: paper).",
+        help="Folder of module files, or a shipped library's name (paper, improv, "
+        "timor_primitives; default: paper).",
         show_default=False,
     ),
 ]
