@@ -185,3 +185,52 @@ def test_dtd_entities_are_refused(tmp_path):
     with pytest.raises(ModuleError, match="DOCTYPE") as info:
         parse_module(path)
     assert info.value.line == 2 and "root:" not in str(info.value)
+
+
+_CONNECTORS = (
+    '<connector name="a" frame="in" type="flange" size="0.08 2" gender="f"/>\n'
+    '  <connector name="b" frame="out" type="flange" size="0.08 2" gender="m"/>\n'
+)
+
+
+def _with_connectors(text: str, connectors: str = _CONNECTORS) -> str:
+    head, rest = text.split("<description>", 1)
+    return f"{head}{connectors}  <description>{rest}"
+
+
+def test_declared_connectors_are_parsed(tmp_path):
+    path = tmp_path / "J1.xml"
+    path.write_text(_with_connectors(J1))
+    spec = parse_module(path)
+    assert spec.declares_connectors
+    assert (spec.in_connector.type, spec.in_connector.size, spec.in_connector.gender) == (
+        "flange",
+        (0.08, 2.0),
+        "f",
+    )
+    assert spec.out_connector.frame == spec.out_link and spec.out_connector.gender == "m"
+    assert "<connector" not in spec.template  # synth's element stays out of the URDF
+    implicit = parse_module(PAPER / "J1.xml")
+    assert not implicit.declares_connectors and implicit.in_connector.type == "paper_joint"
+
+
+@pytest.mark.parametrize(
+    ("connectors", "phrase"),
+    [
+        (_CONNECTORS.replace('gender="m"', 'gender="x"'), "'gender' must be m \\(male\\)"),
+        (_CONNECTORS.replace('frame="out"', 'frame="middle"'), "'frame' must be the module's in"),
+        (_CONNECTORS.split("\n")[0] + "\n", "no connector on frame 'out'"),
+        (_CONNECTORS.replace('frame="out"', 'frame="in"'), "a second connector on frame 'in'"),
+        (_CONNECTORS.replace('size="0.08 2"', 'size="0.08 x"', 1), "ASCII decimal"),
+        (_CONNECTORS.replace('type="flange"', 'type="a b"', 1), "connector type must be"),
+        (
+            _CONNECTORS.replace('gender="f"', 'gender="f" colour="red"'),
+            "unknown attribute 'colour'",
+        ),
+    ],
+)
+def test_bad_connectors_are_one_clear_error(tmp_path, connectors, phrase):
+    path = tmp_path / "J1.xml"
+    path.write_text(_with_connectors(J1, connectors))
+    with pytest.raises(ModuleError, match=phrase):
+        parse_module(path)
