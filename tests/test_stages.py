@@ -32,10 +32,12 @@ def test_reach_rejects_a_short_composition_with_numbers(library):
 
 def test_kinematics_rejects_a_target_out_of_the_workspace(library):
     """B-J1-L2-J1-L2-EE1 is a straight column turning about its axis: its TCP stays at
-    (0, 0, 2.4)."""
+    (0, 0, 2.4), and its workspace bounds say so before any IK: the reason gives the distance
+    they prove, here exact."""
+    start = (1.0, 0.0, 1.0)
     task = replace(
         Task.default(),
-        start=Waypoint((1.0, 0.0, 1.0)),
+        start=Waypoint(start),
         goal=Waypoint((0.0, 0.0, 2.4)),
         obstacles=(),
     )
@@ -43,8 +45,10 @@ def test_kinematics_rejects_a_target_out_of_the_workspace(library):
     assert ReachStage().evaluate([column], task, Context())[0].passed  # long enough
     verdict = KinematicsStage().evaluate([column], task, Context())[0]
     assert not verdict.passed
-    assert verdict.reason.startswith(
-        "kinematics: no IK solution at the start within the joint limits: the best of 8 seeds ends"
+    expected = float(np.linalg.norm(np.subtract(start, (0.0, 0.0, 2.4))))
+    assert verdict.reason == (
+        "kinematics: the start is out of reach: every configuration within the joint limits "
+        f"keeps the TCP at least {expected:.4f} m from it (workspace bounds; tolerance 0.0001 m)"
     )
     ok = KinematicsStage().evaluate(
         [column], replace(task, start=Waypoint((0.0, 0.0, 2.4))), Context()
@@ -54,7 +58,7 @@ def test_kinematics_rejects_a_target_out_of_the_workspace(library):
 
 def test_kinematics_names_the_goal_when_only_the_goal_is_out_of_reach(library):
     """The column reaches its start (0, 0, 2.4) but never the goal: the reason names the goal
-    and its best error, which for a TCP fixed at (0, 0, 2.4) is |goal - (0, 0, 2.4)|."""
+    and the distance, which for a TCP fixed at (0, 0, 2.4) is |goal - (0, 0, 2.4)|."""
     goal = (1.0, 0.0, 1.0)
     task = replace(
         Task.default(), start=Waypoint((0.0, 0.0, 2.4)), goal=Waypoint(goal), obstacles=()
@@ -65,22 +69,32 @@ def test_kinematics_names_the_goal_when_only_the_goal_is_out_of_reach(library):
     assert not verdict.passed
     expected = float(np.linalg.norm(np.subtract(goal, (0.0, 0.0, 2.4))))
     assert verdict.reason == (
-        "kinematics: no IK solution at the goal within the joint limits: the best of 8 seeds "
-        f"ends {expected:.4f} m away (tolerance 0.0001 m); the start is reached by 8 of 8 seeds"
+        "kinematics: the goal is out of reach: every configuration within the joint limits "
+        f"keeps the TCP at least {expected:.4f} m from it (workspace bounds; tolerance 0.0001 m)"
     )
 
 
 def test_kinematics_reason_of_a_paper_composition_that_misses_only_the_goal(library):
-    """Issue 7's example: every seed reaches the start, none the goal."""
+    """Issue 7's example: the goal is proven out of reach by more than 0.5 m."""
     candidate = _candidate(library, "B-J2-L1-J1-L1-J1-L3-J2-L2-EE2")
+    verdict = KinematicsStage().evaluate([candidate], Task.default(), Context())[0]
+    assert not verdict.passed
+    head = "kinematics: the goal is out of reach: every configuration within the joint limits "
+    assert verdict.reason.startswith(head), verdict.reason
+    gap = float(verdict.reason.split("at least ")[1].split(" m")[0])
+    assert gap > 0.5  # far out of reach, not a near miss
+
+
+def test_kinematics_reason_when_the_screened_ik_misses_the_goal(library):
+    """Within the workspace bounds but missed by every seed: the IK's reason, with the best
+    seed's error and how many seeds reached the start."""
+    candidate = _candidate(library, "B-J1-L1-J1-L1-J2-L3-J1-L3-EE2")
     verdict = KinematicsStage().evaluate([candidate], Task.default(), Context())[0]
     assert not verdict.passed
     head = (
         "kinematics: no IK solution at the goal within the joint limits: the best of 8 seeds ends "
     )
     assert verdict.reason.startswith(head), verdict.reason
-    best = float(verdict.reason[len(head) :].split(" m")[0])
-    assert best > 0.5  # far out of reach, not a near miss
     assert verdict.reason.endswith("the start is reached by 8 of 8 seeds")
 
 

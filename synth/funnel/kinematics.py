@@ -1,7 +1,11 @@
 """Stage 2, kinematics: IK solutions at the start and at the goal within the joint limits.
 
-The screen runs :func:`synth.physics.ik.solve_batch` over all candidates of a batch with the same
-DOF and all their seeds at once (start first, goal only for those that reach the start). Each
+First a necessary condition, without IK: a target farther than its tolerance outside the
+chain's workspace bounds (:class:`synth.physics.workspace.WorkspaceBounds`, a proven superset
+of the TCP positions over the joint ranges) cannot be reached, so no IK can succeed there;
+those compositions are rejected with the distance the bounds prove. Then the screen runs
+:func:`synth.physics.ik.solve_batch` over all candidates of a batch with the same DOF and all
+their seeds at once (start first, goal only for those that reach the start). Each
 converged seed is then checked on the composition's URDF with Pinocchio (FK error and limits):
 only verified solutions count. Targets with an orientation go on, from the position
 solutions and the same seeds, to the Pinocchio solver with the orientation error.
@@ -19,6 +23,9 @@ from synth.model.task import Task
 from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.ik import distinct, draw_seeds, seed_rng, solve, solve_batch, verify
 from synth.physics.robot import Robot
+from synth.physics.workspace import WorkspaceBounds
+
+LABELS = ("start", "goal")
 
 
 class KinematicsStage(Stage):
@@ -37,15 +44,45 @@ class KinematicsStage(Stage):
             by_dof.setdefault(c.composition.dof, []).append(i)
         for members in by_dof.values():
             group = [candidates[i] for i in members]
-            for i, verdict in zip(members, self._group(group, task, context), strict=True):
-                verdicts[i] = verdict
+            chains = [ChainSpec.from_composition(c.composition) for c in group]
+            live = []
+            for i, c, chain, reason in zip(
+                members, group, chains, self._screen(chains, task), strict=True
+            ):
+                if reason:
+                    verdicts[i] = Verdict(False, reason, c)
+                else:
+                    live.append((i, c, chain))
+            if live:
+                indices, kept, kept_chains = zip(*live, strict=True)
+                solved = self._group(list(kept), list(kept_chains), task, context)
+                for i, verdict in zip(indices, solved, strict=True):
+                    verdicts[i] = verdict
         return [verdicts[i] for i in range(len(candidates))]
 
-    def _group(self, group: list[Candidate], task: Task, context: Context) -> list[Verdict]:
+    @staticmethod
+    def _screen(chains: list[ChainSpec], task: Task) -> list[str]:
+        """The reason for each chain with a target provably out of reach ('' for the others):
+        the target's distance from the workspace bounds exceeds its tolerance."""
+        bounds = WorkspaceBounds.of(ChainBatch.stack(chains))
+        reasons = [""] * len(chains)
+        for label in reversed(LABELS):  # the start's reason wins
+            waypoint = task.start if label == "start" else task.goal
+            gap = bounds.gap(task.target(waypoint).position)
+            for g in np.flatnonzero(gap > waypoint.tolerance):
+                reasons[g] = (
+                    f"kinematics: the {label} is out of reach: every configuration within the "
+                    f"joint limits keeps the TCP at least {gap[g]:.4f} m from it (workspace "
+                    f"bounds; tolerance {waypoint.tolerance:g} m)"
+                )
+        return reasons
+
+    def _group(
+        self, group: list[Candidate], chains: list[ChainSpec], task: Task, context: Context
+    ) -> list[Verdict]:
         S = task.ik.seeds
-        chains = [ChainSpec.from_composition(c.composition) for c in group]
         rngs = [seed_rng(task.seed, c.name) for c in group]
-        labels = ("start", "goal")
+        labels = LABELS
         seeds = {
             label: np.concatenate(
                 [
