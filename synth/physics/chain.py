@@ -162,6 +162,35 @@ class ChainBatch:
             R = R[:, 0:1] * Rf[0][None] + R[:, 1:2] * Rf[1][None] + R[:, 2:3] * Rf[2][None]
         return p, origins, axes
 
+    def frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The child frame of every joint (the frame its next body moves with), batched.
+
+        Args:
+            q: (n, M) joint positions.
+
+        Returns:
+            R (n, 3, 3, M) rotations and p (n, 3, M) origins [m] in the base frame: joint i's
+            frame turned by (or slid along z by) q_i.
+        """
+        n, M = self.n, q.shape[1]
+        R = np.broadcast_to(self.R[0], (3, 3, M)).copy()
+        p = np.broadcast_to(self.p[0], (3, M)).copy()
+        rotations = np.empty((n, 3, 3, M))
+        origins = np.empty((n, 3, M))
+        for i in range(n):
+            qi, pris = q[i], self.prismatic[i]
+            c = np.where(pris, 1.0, np.cos(qi))
+            s = np.where(pris, 0.0, np.sin(qi))
+            x = R[:, 0] * c + R[:, 1] * s
+            y = R[:, 1] * c - R[:, 0] * s
+            R[:, 0], R[:, 1] = x, y
+            p += R[:, 2] * np.where(pris, qi, 0.0)
+            rotations[i], origins[i] = R, p
+            Rf, pf = self.R[i + 1], self.p[i + 1]
+            p = p + R[:, 0] * pf[0] + R[:, 1] * pf[1] + R[:, 2] * pf[2]
+            R = R[:, 0:1] * Rf[0][None] + R[:, 1:2] * Rf[1][None] + R[:, 2:3] * Rf[2][None]
+        return rotations, origins
+
     def jacobian(self, p_tcp: np.ndarray, origins: np.ndarray, axes: np.ndarray) -> np.ndarray:
         """Position Jacobian columns d p_tcp / d q_i, shape (n, 3, M), from :meth:`forward`."""
         r = p_tcp[None] - origins

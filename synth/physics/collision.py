@@ -48,7 +48,9 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from synth.physics.certify import certify
+from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.path import JointPath, sample_times
+from synth.physics.proximity import BatchedShapes
 from synth.physics.robot import Robot
 
 ContactKind = Literal["end_effector", "joint", "link", "self"]
@@ -195,15 +197,8 @@ class CollisionModel:
             own.addGeometryObject(capsule)
         for a, b in self_pairs:
             own.addCollisionPair(pin.CollisionPair(a, b))
-        every = pin.GeometryModel(world)  # + the capsules: every pair in one call
-        for capsule in capsules:
-            every.addGeometryObject(capsule)
-        offset = n + len(self.obstacles)
-        for a, b in self_pairs:
-            every.addCollisionPair(pin.CollisionPair(offset + a, offset + b))
         self._world, self._world_data = world, pin.GeometryData(world)
         self._own, self._own_data = own, pin.GeometryData(own)
-        self._every, self._every_data = every, pin.GeometryData(every)
         self._shapes, self._self_pairs = shapes, self_pairs
         self._self_values: np.ndarray | None = None  # refined self values at the last q
         self.n_obstacle_pairs = len(obstacle_pairs)
@@ -222,6 +217,56 @@ class CollisionModel:
     @cached_property
     def _exact_data(self) -> pin.GeometryData:
         return pin.GeometryData(self._exact)
+
+    @cached_property
+    def _batched(self) -> tuple[ChainBatch, BatchedShapes]:
+        """The chain and the shapes for :meth:`values_along`: each body's pose in the child
+        frame of its carrier joint (rigid, so taken once, at the configuration nearest 0)."""
+        robot = self.robot
+        assert robot.composition is not None
+        chain = ChainBatch.stack([ChainSpec.from_composition(robot.composition)])
+        q = np.clip(np.zeros(robot.nq), robot.lower, robot.upper)
+        pin.forwardKinematics(robot.model, robot.data, q)
+        rotations, origins = chain.frames(q[:, None])
+        n = len(self.bodies)
+        carrier = np.array([g.parentJoint - 1 for g in self._world.geometryObjects[:n]])
+        R_local, p_local = np.empty((n, 3, 3)), np.empty((n, 3))
+        for b, g in enumerate(self._world.geometryObjects[:n]):
+            pose = (robot.data.oMi[g.parentJoint] * g.placement).homogeneous
+            R_c, p_c = np.eye(3), np.zeros(3)
+            if carrier[b] >= 0:
+                R_c, p_c = rotations[carrier[b], :, :, 0], origins[carrier[b], :, 0]
+            R_local[b] = R_c.T @ pose[:3, :3]
+            p_local[b] = R_c.T @ (pose[:3, 3] - p_c)
+        shapes = BatchedShapes(
+            carrier,
+            R_local,
+            p_local,
+            np.array([b.length / 2.0 for b in self.bodies]),
+            np.array([b.radius for b in self.bodies]),
+            np.array([b.shape == "sphere" for b in self.bodies]),
+            np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 3),
+            np.array([o.radius for o in self.obstacles], dtype=float),
+            np.array(self._self_pairs, dtype=int).reshape(-1, 2),
+            REFINE,
+        )
+        return chain, shapes
+
+    def values_along(self, Q: np.ndarray) -> np.ndarray:
+        """:meth:`distances` at every configuration of Q (m, nq), shape (m, n_pairs).
+
+        Closed forms over all configurations at once (:mod:`synth.physics.proximity`); the
+        configurations those do not settle (a self pair to refine, an obstacle's centre
+        inside a cylinder) are evaluated with Coal, one by one, as :meth:`distances` does.
+        """
+        Q = np.asarray(Q, dtype=float).reshape(-1, self.robot.nq)
+        if not len(Q):
+            return np.zeros((0, len(self.pairs)))
+        chain, shapes = self._batched
+        values, coal_needed = shapes.values(*chain.frames(Q.T))
+        for k in np.flatnonzero(coal_needed):
+            values[k] = self._distances_at(Q[k])
+        return values
 
     def _robot_shapes(self) -> tuple[list[pin.GeometryObject], list[Body]]:
         """The modules' URDF collision cylinders, then the TCP sphere, as geometry objects
@@ -410,24 +455,7 @@ class CollisionModel:
         pairs (see :meth:`clearances`)."""
         if not self.pairs:
             return np.full(len(Q), np.inf)
-        model, data, every, every_data = (
-            self.robot.model,
-            self.robot.data,
-            self._every,
-            self._every_data,
-        )
-        results = every_data.distanceResults
-        out = np.empty(len(Q))
-        for k, q in enumerate(Q):
-            # One call on the cylinders' obstacle pairs and the capsules' self pairs; the
-            # closest value is final unless it is a capsule pair within REFINE (refining
-            # only raises self values).
-            i = pin.computeDistances(model, data, every, every_data, q)
-            out[k] = results[i].min_distance
-            if i >= self.n_obstacle_pairs and out[k] <= REFINE:
-                d_world, _, d_own, _ = self.clearances(q)
-                out[k] = min(d_world, d_own)
-        return out
+        return self.clearances_along(Q)[0].min(axis=1)
 
     def distances(self, q: npt.ArrayLike) -> np.ndarray:
         """The value of every pair of :attr:`pairs` at q [m], shape (n_pairs,): signed distances
@@ -437,9 +465,17 @@ class CollisionModel:
 
     def clearances_along(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Closest distances (m, 2) [obstacle, self] [m] and their pairs (m, 2) along Q (m, nq)."""
-        values = [self.clearances(q) for q in Q]
-        distances = np.array([(v[0], v[2]) for v in values]).reshape(-1, 2)
-        pairs = np.array([(v[1], v[3]) for v in values], dtype=int).reshape(-1, 2)
+        Q = np.asarray(Q, dtype=float).reshape(-1, self.robot.nq)
+        if not len(Q):
+            return np.zeros((0, 2)), np.zeros((0, 2), dtype=int)
+        chain, shapes = self._batched
+        w_value, w_pair, s_value, s_pair, coal_needed = shapes.closest(*chain.frames(Q.T))
+        distances = np.stack([w_value, s_value], axis=1)
+        own = np.where(s_pair >= 0, s_pair + self.n_obstacle_pairs, -1)
+        pairs = np.stack([w_pair, own], axis=1)
+        for k in np.flatnonzero(coal_needed):
+            d_world, i_world, d_own, i_own = self.clearances(Q[k])
+            distances[k], pairs[k] = (d_world, d_own), (i_world, i_own)
         return distances, pairs
 
     def contact(self, pair: int, clearance: float) -> Contact:
@@ -504,11 +540,10 @@ class CollisionModel:
         # The closest pairs of both ends clear the largest margin: the interval is free.
         free = D - np.array([0.0, SELF_MARGIN])  # the largest margin of each kind
         cleared = np.all(free[:span] >= worst, axis=1) & np.all(free[1 : span + 1] >= worst, axis=1)
-        full: dict[int, np.ndarray] = {}  # every pair's distance at a sample, when needed
-        for k in (int(i) for i in np.flatnonzero(~cleared)):
-            for j in (k, k + 1):
-                if j not in full:
-                    full[j] = self._distances_at(Q[j])
+        uncleared = np.flatnonzero(~cleared)
+        samples = np.union1d(uncleared, uncleared + 1)
+        full = dict(zip(samples.tolist(), self.values_along(Q[samples]), strict=True))
+        for k in uncleared.tolist():
             ends = np.vstack([full[k], full[k + 1]])
             result = certify(
                 path, times[k : k + 2], ends, self._evaluate, self._holds, self._violates
@@ -534,7 +569,7 @@ class CollisionModel:
         return PathCheck(True, None, np.nan, None, lowest, count)
 
     def _evaluate(self, Q: np.ndarray) -> np.ndarray:
-        return np.array([self._distances_at(q) for q in Q]).reshape(len(Q), len(self.pairs))
+        return self.values_along(Q)
 
     def _holds(self, d0: np.ndarray, d1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
         need = (np.abs(q1 - q0) @ self.weights.T) / 2.0 + self.margins
