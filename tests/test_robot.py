@@ -105,3 +105,14 @@ def test_segments_of_a_straight_chain(library):
     assert np.allclose(segments[:, :, 2], expected)
     assert np.allclose(robot.joint_positions(np.zeros(3))[:, 2], [0.325, 1.325])
     assert robot.link_segments(np.zeros(3)).shape == (2, 2, 3)
+
+
+def test_static_torques_many_equal_static_torques_bit_for_bit(library):
+    rng = np.random.default_rng(12)
+    for composition in random_compositions(library, 4, seed=13, min_dof=3, max_dof=6):
+        robot = Robot.from_composition(composition)
+        Q = rng.uniform(robot.lower, robot.upper, size=(20, robot.nq))
+        force, moment, gravity = (3.0, -4.0, -50.0), (1.0, 0.5, -2.0), (0.0, 0.0, -9.81)
+        for g in (None, gravity):
+            one = np.array([robot.static_torques(q, force, moment, gravity=g) for q in Q])
+            assert np.array_equal(robot.static_torques_many(Q, force, moment, gravity=g), one)

@@ -188,6 +188,31 @@ class Robot:
             tau = tau + pin.computeGeneralizedGravity(self.model, self.data, q)
         return tau
 
+    def static_torques_many(
+        self,
+        Q: npt.ArrayLike,
+        force: npt.ArrayLike,
+        moment: npt.ArrayLike = (0.0, 0.0, 0.0),
+        *,
+        gravity: npt.ArrayLike | None = None,
+    ) -> np.ndarray:
+        """:meth:`static_torques` at each configuration of Q (m, nq), shape (m, nq) [N m | N].
+
+        The same formula, in one loop with the wrench converted once (the values are equal
+        to :meth:`static_torques`'s, bit for bit).
+        """
+        Q = np.asarray(Q, dtype=float).reshape(-1, self.nq)
+        f, n = np.asarray(force, dtype=float), np.asarray(moment, dtype=float)
+        model, data, tcp, frame = self.model, self.data, self.tcp_frame, pin.LOCAL_WORLD_ALIGNED
+        jacobian = pin.computeFrameJacobian
+        J = np.array([jacobian(model, data, q, tcp, frame) for q in Q]).reshape(-1, 6, self.nq)
+        tau = -(np.einsum("kij,i->kj", J[:, :3], f) + np.einsum("kij,i->kj", J[:, 3:], n))
+        if gravity is not None:
+            model.gravity.linear = np.asarray(gravity, dtype=float)
+            for k, q in enumerate(Q):
+                tau[k] = tau[k] + pin.computeGeneralizedGravity(model, data, q)
+        return tau
+
     def levers(self, q: npt.ArrayLike) -> np.ndarray:
         """|p_tcp - o_i| [m]: the distance from each joint's origin to the TCP, shape (nq,)."""
         pin.forwardKinematics(self.model, self.data, self._q(q))

@@ -119,8 +119,8 @@ class TorqueCertifier:
 
     def values(self, Q: np.ndarray) -> np.ndarray:
         """Torques [N m | N] at configurations Q, shape (k, nq)."""
-        robot, task = self.robot, self.task
-        return np.array([holding_torques(robot, task, q) for q in Q]).reshape(len(Q), robot.nq)
+        force, moment, gravity = self.task.load_base
+        return self.robot.static_torques_many(Q, force, moment, gravity=gravity)
 
     def violates(self, tau: np.ndarray) -> np.ndarray:
         """Rows whose torques exceed the limits, shape (k,)."""
