@@ -249,7 +249,9 @@ def solve_from(
 
 def distinct(solutions: list[np.ndarray], q: np.ndarray, atol: float = 1e-3) -> bool:
     """True when q differs from every solution by more than atol (inf-norm)."""
-    return all(np.max(np.abs(s - q)) > atol for s in solutions)
+    if not solutions:
+        return True
+    return bool(np.all(np.abs(np.asarray(solutions) - q).max(axis=1) > atol))
 
 
 def solve(

@@ -223,7 +223,7 @@ class Robot:
     def within_limits(self, q: npt.ArrayLike, tol: float = 1e-9) -> bool:
         """True when lower - tol <= q <= upper + tol."""
         q = self._q(q)
-        return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
+        return bool((q >= self.lower - tol).all() and (q <= self.upper + tol).all())
 
     def cylinder_poses(self, q: npt.ArrayLike) -> np.ndarray:
         """Poses of the modules' collision cylinders in the base frame, shape (n_modules, 4, 4)."""
