@@ -455,7 +455,7 @@ class CollisionModel:
         pairs (see :meth:`clearances`)."""
         if not self.pairs:
             return np.full(len(Q), np.inf)
-        return self.clearances_along(Q)[0].min(axis=1)
+        return self.clearances_along(Q, overall=True)[0].min(axis=1)
 
     def distances(self, q: npt.ArrayLike) -> np.ndarray:
         """The value of every pair of :attr:`pairs` at q [m], shape (n_pairs,): signed distances
@@ -463,13 +463,19 @@ class CollisionModel:
         :meth:`_self_distances`)."""
         return self._distances_at(np.asarray(q, dtype=float))
 
-    def clearances_along(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Closest distances (m, 2) [obstacle, self] [m] and their pairs (m, 2) along Q (m, nq)."""
+    def clearances_along(
+        self, Q: np.ndarray, *, overall: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Closest distances (m, 2) [obstacle, self] [m] and their pairs (m, 2) along Q (m, nq),
+        as :meth:`clearances` gives them. With ``overall`` only the smaller of the two is
+        exact (the other may be inf or larger): what :meth:`closest_along` needs."""
         Q = np.asarray(Q, dtype=float).reshape(-1, self.robot.nq)
         if not len(Q):
             return np.zeros((0, 2)), np.zeros((0, 2), dtype=int)
         chain, shapes = self._batched
-        w_value, w_pair, s_value, s_pair, coal_needed = shapes.closest(*chain.frames(Q.T))
+        w_value, w_pair, s_value, s_pair, coal_needed = shapes.closest(
+            *chain.frames(Q.T), overall=overall
+        )
         distances = np.stack([w_value, s_value], axis=1)
         own = np.where(s_pair >= 0, s_pair + self.n_obstacle_pairs, -1)
         pairs = np.stack([w_pair, own], axis=1)

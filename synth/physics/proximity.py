@@ -140,7 +140,7 @@ class BatchedShapes:
         return gap - self.radius[a] - self.radius[b]
 
     def closest(
-        self, rotations: np.ndarray, origins: np.ndarray
+        self, rotations: np.ndarray, origins: np.ndarray, *, overall: bool = False
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The closest value and pair of each kind at each configuration, as
         :meth:`~synth.physics.collision.CollisionModel.clearances` gives them, without every
@@ -151,6 +151,9 @@ class BatchedShapes:
         lies between ``|c_a - c_b| - (h_a + r_a + h_b + r_b)`` and ``|c_a - c_b| - r_a - r_b``
         (the centres are points of the segments), so only pairs whose lower end is at most
         the smallest upper end can be the closest; only those get the segments' distance.
+        With ``overall`` only the smallest value over both kinds counts: self pairs whose lower
+        end exceeds the closest obstacle value are not computed either, and the self value is
+        inf where none can be below it (refining only raises self values).
         """
         centre, axis = self.poses(rotations, origins)
         m = centre.shape[-1]
@@ -168,7 +171,8 @@ class BatchedShapes:
         radii = (self.radius[a] + self.radius[b])[:, None]
         low = between - radii - (self.half[a] + self.half[b])[:, None]
         high = between - radii
-        pair, k = np.nonzero(low <= high.min(axis=0))
+        cut = high.min(axis=0)
+        pair, k = np.nonzero(low <= (np.minimum(cut, w_value) if overall else cut))
         values = np.full(low.shape, np.inf)
         values[pair, k] = self._capsules(centre, axis, pair, k)
         s_pair = np.argmin(values, axis=0)
