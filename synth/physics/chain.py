@@ -150,17 +150,39 @@ class ChainBatch:
         for i in range(n):
             origins[i] = p
             axes[i] = R[:, 2]
-            qi, pris = q[i], self.prismatic[i]
-            c = np.where(pris, 1.0, np.cos(qi))
-            s = np.where(pris, 0.0, np.sin(qi))
-            x = R[:, 0] * c + R[:, 1] * s
-            y = R[:, 1] * c - R[:, 0] * s
-            R[:, 0], R[:, 1] = x, y
-            p += R[:, 2] * np.where(pris, qi, 0.0)
-            Rf, pf = self.R[i + 1], self.p[i + 1]
-            p += R[:, 0] * pf[0] + R[:, 1] * pf[1] + R[:, 2] * pf[2]
-            R = R[:, 0:1] * Rf[0][None] + R[:, 1:2] * Rf[1][None] + R[:, 2:3] * Rf[2][None]
+            _, _, R, p = self._step(i, q[i], R, p)
         return p, origins, axes
+
+    @functools.cached_property
+    def _kinds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(1.0 for revolute joints, 1.0 for prismatic ones), (n, M) each."""
+        return (~self.prismatic).astype(float), self.prismatic.astype(float)
+
+    def _step(
+        self, i: int, qi: np.ndarray, R: np.ndarray, p: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """From joint i's frame (R, p; both updated in place) to its child frame, turned (or
+        slid) by qi, and on to joint i+1's frame: (R_child, p_child, R_next, p_next).
+
+        A prismatic joint turns by 0 * q and a revolute one slides by 0 * q: cos, sin and the
+        sums are then exactly those of each kind alone (bit for bit)."""
+        revolute, sliding = self._kinds
+        angle = qi * revolute[i]
+        c, s = np.cos(angle), np.sin(angle)
+        x = R[:, 0] * c
+        x += R[:, 1] * s
+        y = R[:, 1] * c
+        y -= R[:, 0] * s
+        R[:, 0], R[:, 1] = x, y
+        p += R[:, 2] * (qi * sliding[i])
+        Rf, pf = self.R[i + 1], self.p[i + 1]
+        t = R[:, 0] * pf[0]
+        t += R[:, 1] * pf[1]
+        t += R[:, 2] * pf[2]
+        turned = R[:, 0:1] * Rf[0][None]
+        turned += R[:, 1:2] * Rf[1][None]
+        turned += R[:, 2:3] * Rf[2][None]
+        return R, p, turned, p + t
 
     def frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The child frame of every joint (the frame its next body moves with), batched.
@@ -178,17 +200,7 @@ class ChainBatch:
         rotations = np.empty((n, 3, 3, M))
         origins = np.empty((n, 3, M))
         for i in range(n):
-            qi, pris = q[i], self.prismatic[i]
-            c = np.where(pris, 1.0, np.cos(qi))
-            s = np.where(pris, 0.0, np.sin(qi))
-            x = R[:, 0] * c + R[:, 1] * s
-            y = R[:, 1] * c - R[:, 0] * s
-            R[:, 0], R[:, 1] = x, y
-            p += R[:, 2] * np.where(pris, qi, 0.0)
-            rotations[i], origins[i] = R, p
-            Rf, pf = self.R[i + 1], self.p[i + 1]
-            p = p + R[:, 0] * pf[0] + R[:, 1] * pf[1] + R[:, 2] * pf[2]
-            R = R[:, 0:1] * Rf[0][None] + R[:, 1:2] * Rf[1][None] + R[:, 2:3] * Rf[2][None]
+            rotations[i], origins[i], R, p = self._step(i, q[i], R, p)
         return rotations, origins
 
     def jacobian(self, p_tcp: np.ndarray, origins: np.ndarray, axes: np.ndarray) -> np.ndarray:
