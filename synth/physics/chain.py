@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from synth.model.composition import Composition
-from synth.model.module import ModuleSpec
+from synth.model.module import JointSpec, ModuleSpec
 
 
 def _z_to_axis(axis: Sequence[float]) -> np.ndarray:
@@ -43,6 +43,28 @@ def _pieces(spec: ModuleSpec) -> tuple[np.ndarray, np.ndarray]:
     return spec.T_in_joint @ Q, Q.T @ spec.T_joint_out
 
 
+_Partial = tuple[tuple[np.ndarray, ...], np.ndarray, tuple[JointSpec, ...]]
+"""A chain built up to some module: (fixed transforms so far, the transform from the last
+joint's child frame (or the base) to the module's out frame, the joints so far)."""
+
+
+def _extend(partial: _Partial, spec: ModuleSpec) -> _Partial:
+    """The partial chain with one more module."""
+    fixed, T, joints = partial
+    head, tail = _pieces(spec)
+    if spec.joint is None:
+        return fixed, T @ tail, joints
+    return (*fixed, T @ head), tail, (*joints, spec.joint)
+
+
+@functools.lru_cache(maxsize=4096)
+def _prefix(modules: tuple[ModuleSpec, ...]) -> _Partial:
+    """The partial chain of a sequence of modules (cached, so prefixes are built once)."""
+    if not modules:
+        return (), np.eye(4), ()
+    return _extend(_prefix(modules[:-1]), modules[-1])
+
+
 @dataclass(frozen=True)
 class ChainSpec:
     """One composition as a chain of z-axis joints between fixed transforms.
@@ -62,24 +84,15 @@ class ChainSpec:
 
     @classmethod
     def from_composition(cls, composition: Composition) -> ChainSpec:
-        fixed, prismatic, lower, upper = [], [], [], []
-        T = np.eye(4)
-        for spec in composition.modules:
-            head, tail = _pieces(spec)
-            if spec.joint is None:
-                T = T @ tail
-                continue
-            fixed.append(T @ head)
-            T = tail
-            prismatic.append(spec.joint.type == "prismatic")
-            lower.append(spec.joint.lower)
-            upper.append(spec.joint.upper)
-        fixed.append(T)
+        """The chain of a composition (its prefix without the last module is cached: the
+        enumeration's neighbours share it)."""
+        *modules, last = composition.modules
+        fixed, T, joints = _extend(_prefix(tuple(modules)), last)
         return cls(
-            np.array(fixed),
-            np.array(prismatic, dtype=bool),
-            np.array(lower, dtype=float),
-            np.array(upper, dtype=float),
+            np.array((*fixed, T)),
+            np.array([j.type == "prismatic" for j in joints], dtype=bool),
+            np.array([j.lower for j in joints], dtype=float),
+            np.array([j.upper for j in joints], dtype=float),
         )
 
     @property
