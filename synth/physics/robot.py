@@ -117,11 +117,11 @@ class Robot:
 
     def _bodies(self) -> tuple[BodyShape, ...]:
         assert self.composition is not None
-        frames = {frame.name: i for i, frame in enumerate(self.model.frames)}
         bodies = []
         for position, spec in enumerate(self.composition.modules):
             cylinder = spec.collision
-            frame = frames[module_prefix(position, spec) + cylinder.link]
+            name = module_prefix(position, spec) + cylinder.link
+            frame = self.model.getFrameId(name, pin.FrameType.BODY)
             bodies.append(
                 BodyShape(
                     position,
