@@ -34,13 +34,18 @@ def _z_to_axis(axis: Sequence[float]) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=1024)
-def _pieces(spec: ModuleSpec) -> tuple[np.ndarray, np.ndarray]:
-    """(in -> z-aligned joint frame, joint child -> out); (I, in -> out) without a joint."""
-    if spec.joint is None:
-        return np.eye(4), spec.T_joint_out
-    Q = np.eye(4)
-    Q[:3, :3] = _z_to_axis(spec.joint.axis)
-    return spec.T_in_joint @ Q, Q.T @ spec.T_joint_out
+def _pieces(spec: ModuleSpec) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """The fixed transforms before each joint, each joint frame z-aligned (in -> joint 1,
+    joint 1 child -> joint 2, ...), and the last joint's child -> out (in -> out without
+    a joint)."""
+    heads = []
+    before = np.eye(4)  # the previous joint's z-alignment, undone on its child side
+    for joint, segment in zip(spec.joints, spec.segments, strict=False):
+        Q = np.eye(4)
+        Q[:3, :3] = _z_to_axis(joint.axis)
+        heads.append(before.T @ segment @ Q)
+        before = Q
+    return tuple(heads), before.T @ spec.segments[-1]
 
 
 _Partial = tuple[tuple[np.ndarray, ...], np.ndarray, tuple[JointSpec, ...]]
@@ -51,10 +56,10 @@ joint's child frame (or the base) to the module's out frame, the joints so far).
 def _extend(partial: _Partial, spec: ModuleSpec) -> _Partial:
     """The partial chain with one more module."""
     fixed, T, joints = partial
-    head, tail = _pieces(spec)
-    if spec.joint is None:
-        return fixed, T @ tail, joints
-    return (*fixed, T @ head), tail, (*joints, spec.joint)
+    heads, tail = _pieces(spec)
+    for head, joint in zip(heads, spec.joints, strict=True):
+        fixed, T, joints = (*fixed, T @ head), np.eye(4), (*joints, joint)
+    return fixed, T @ tail, joints
 
 
 @functools.lru_cache(maxsize=4096)

@@ -119,19 +119,19 @@ class Robot:
         assert self.composition is not None
         bodies = []
         for position, spec in enumerate(self.composition.modules):
-            cylinder = spec.collision
-            name = module_prefix(position, spec) + cylinder.link
-            frame = self.model.getFrameId(name, pin.FrameType.BODY)
-            bodies.append(
-                BodyShape(
-                    position,
-                    spec.kind,
-                    frame,
-                    cylinder.T_link_cylinder,
-                    cylinder.radius,
-                    cylinder.length,
+            for cylinder in spec.collisions:
+                name = module_prefix(position, spec) + cylinder.link
+                frame = self.model.getFrameId(name, pin.FrameType.BODY)
+                bodies.append(
+                    BodyShape(
+                        position,
+                        spec.kind,
+                        frame,
+                        cylinder.T_link_cylinder,
+                        cylinder.radius,
+                        cylinder.length,
+                    )
                 )
-            )
         return tuple(bodies)
 
     # ------------------------------------------------------------------ kinematics
@@ -261,7 +261,7 @@ class Robot:
             [
                 sum(m.length for m in modules[k:])
                 for k, m in enumerate(modules)
-                if m.joint is not None
+                for _ in m.joints  # a module's joints share its bound
             ]
         )
 
@@ -270,7 +270,7 @@ class Robot:
         """M_i [kg]: the mass of the modules from joint i's module to the end, shape (nq,)."""
         modules = self._modules()
         return np.array(
-            [sum(m.mass for m in modules[k:]) for k, m in enumerate(modules) if m.joint is not None]
+            [sum(m.mass for m in modules[k:]) for k, m in enumerate(modules) for _ in m.joints]
         )
 
     def _modules(self) -> tuple[ModuleSpec, ...]:
