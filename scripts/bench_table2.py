@@ -52,7 +52,7 @@ def main() -> None:
     started = time.perf_counter()
     result = synthesize(task, library, workers=workers)
     wall = time.perf_counter() - started
-    tally = planner_tally(result.records.values())
+    tally = planner_tally(result.planner_records())
     print(table_ii(result.stages, result.total, paper=True, planners=tally))
     print()
     print(rates(result))

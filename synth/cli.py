@@ -272,16 +272,50 @@ def run(
             show_default=False,
         ),
     ] = None,
+    resume: Annotated[
+        str | None,
+        typer.Option(
+            "--resume",
+            metavar="OUT",
+            help="Continue the interrupted run in this results folder (same task, --planner "
+            "and --library; checked): decided compositions are kept, the rest decided.",
+            show_default=False,
+        ),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            help="Run on a Dask cluster: its scheduler's address, e.g. tcp://HOST:8786 "
+            "(pip install 'synth[dask]').",
+            show_default=False,
+        ),
+    ] = None,
+    dask_local: Annotated[
+        int | None,
+        typer.Option(
+            "--dask-local",
+            min=1,
+            metavar="N",
+            help="Run on a Dask LocalCluster of N worker processes started for the run.",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run the synthesis funnel over every composition and write a results folder."""
     from dataclasses import replace
 
-    from synth.exceptions import TaskError
+    from synth.exceptions import ResultsError, TaskError
     from synth.funnel.synthesis import synthesize
     from synth.io.progress import StageBars
     from synth.io.report import table_ii
     from synth.model.task import PLANNERS, Task
 
+    folder = out if resume is None else resume
+    if resume is not None and out not in ("results", resume):
+        raise ResultsError(f"--resume {resume} and --out {out}: give one results folder")
+    if scheduler is not None and dask_local is not None:
+        raise ResultsError("--scheduler and --dask-local: give one Dask cluster")
     t = Task.load(task_file) if task_file else Task.default()
     if planner is not None:
         if planner not in PLANNERS:
@@ -291,14 +325,24 @@ def run(
         t = replace(t, planner=replace(t.planner, method=planner))  # type: ignore[arg-type]
     lib = _library(library)
     with StageBars(enabled=not quiet) as bars:
-        result = synthesize(t, lib, workers=workers, out=out, progress=bars.update, best=best)
+        result = synthesize(
+            t,
+            lib,
+            workers=workers,
+            out=folder,
+            progress=bars.update,
+            best=best,
+            resume=resume is not None,
+            scheduler=scheduler,
+            dask_local=dask_local,
+        )
     typer.echo(
         f"task {t.name!r}, library {lib.name!r}: {result.total} compositions, "
-        f"{result.workers} worker(s)"
+        f"{result.workers} worker(s), {result.executor}"
     )
     from synth.io.report import planner_comparison, planner_table, planner_tally
 
-    tally = planner_tally(result.records.values())
+    tally = planner_tally(result.planner_records())
     paper = t.is_default() and best is None
     typer.echo(table_ii(result.stages, result.total, paper=paper, planners=tally))
     if tally:
@@ -307,9 +351,13 @@ def run(
     comparison = planner_comparison(result)
     if comparison:
         typer.echo(comparison)
-    typer.echo(f"{len(result.survivors)} survivor(s); results in {out}/")
+    typer.echo(f"{len(result.survivors)} survivor(s); results in {folder}/")
     if result.interrupted:
-        typer.echo("interrupted: the finished stages' records are kept", err=True)
+        typer.echo(
+            f"interrupted: every decided composition is kept; continue with "
+            f"synth run --resume {folder} (the same task and options)",
+            err=True,
+        )
         raise typer.Exit(130)
 
 

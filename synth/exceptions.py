@@ -78,5 +78,14 @@ class MissingDependencyError(SynthError):
     names what to install."""
 
 
+class WorkerError(SynthError):
+    """A worker process died (killed, out of memory) or a cluster lost the work of a unit; the
+    finished units are kept and ``synth run --resume`` continues."""
+
+
+class SchedulerError(SynthError):
+    """A Dask scheduler cannot be reached at the address given, or has no workers."""
+
+
 class VerificationError(SynthError):
     """An internal consistency check failed (a certified path fails its fine re-check): a bug."""

@@ -29,13 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from synth.exceptions import TaskError
-from synth.funnel.executor import (
-    Executor,
-    InProcessExecutor,
-    Portable,
-    ProcessExecutor,
-    Scheduler,
-)
+from synth.funnel.executor import Executor, Portable, units_of
 from synth.funnel.stage import Stage
 from synth.io.results import Record, RecordStore, StageSummary
 from synth.model.composition import Composition, Enumeration
@@ -316,8 +310,6 @@ def search_best(
     taken: list[tuple[SearchKey, int]] = []
     started = time.perf_counter()
     batch, batches, proven = FIRST_BATCH, 0, False  # read at call time (tests shrink it)
-    blocks = -(-enumeration.size // block_size)
-    holders: dict[int, int] = {}
     while True:
         chosen = order.take(batch)
         if not chosen:
@@ -329,13 +321,8 @@ def search_best(
         for slot, (position, stage) in enumerate(funnel):
             entered[slot] += len(pool)
             t0 = time.perf_counter()
-            scheduler = Scheduler(
-                stage, position, pool, holders, blocks, block_size, executor.workers
-            )
             passed: list[Portable] = []
-            for w, outcome in executor.run(position, scheduler):
-                for p in outcome.passed:
-                    holders[p.index] = w
+            for _, outcome in executor.map(units_of(stage, position, pool, block_size)):
                 passed.extend(outcome.passed)
                 for r in outcome.records:
                     records[r.index] = r
@@ -410,29 +397,24 @@ def synthesize_best(
     task: Task,
     library: ModuleLibrary,
     stages: Sequence[Stage],
-    workers: int,
+    executor: Executor,
     folder: Path | None,
+    store: RecordStore,
     k: int,
     block_size: int,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> SynthesisResult:
     """``synthesize(..., best=k)``: the search of :func:`search_best` on the task's objective,
     as a synthesis result (its records are the decided compositions') and results folder."""
-    from synth.funnel.synthesis import SynthesisResult, _open_store, finish_results
+    from synth.funnel.synthesis import SynthesisResult, finish_results
 
     enumeration = Enumeration(library, task.min_dof, task.max_dof)
-    SearchPlan.of(task.objective, task.source)  # a bad objective fails before any work
-    store = _open_store(folder, task, library) if folder else None
-    executor: Executor = (
-        InProcessExecutor(task, library, stages, block_size)
-        if workers == 1
-        else ProcessExecutor(task, library, stages, workers, block_size)
-    )
     records: dict[int, Record] = {}
     summaries: list[StageSummary] = []
     report = None
     interrupted = False
     try:
+        SearchPlan.of(task.objective, task.source)  # a bad objective fails before any work
         records, summaries, report = search_best(
             task.objective,
             k,
@@ -447,21 +429,22 @@ def synthesize_best(
         )
     except KeyboardInterrupt:
         interrupted = True
+        executor.close(wait=False)
     except BaseException:
-        if store:
-            store.close()
+        executor.close(wait=False)
+        store.close()
         raise
-    finally:
-        executor.close()
+    executor.close()
     result = SynthesisResult(
         task,
         library,
         enumeration.size,
         tuple(summaries),
         records,
-        workers,
+        executor.workers,
         interrupted,
         folder,
         report,
+        executor.kind,
     )
     return finish_results(result, folder, store)

@@ -1,37 +1,44 @@
-"""Executors: hand the funnel's work to workers, in-process or on local processes.
+"""Executors: hand the funnel's units of work to workers, in this process or on others.
 
-The parent owns the candidates between stages, as small portable records (index, IK
-solutions, path); workers evaluate units of work and keep only a cache of Pinocchio models.
+Units are fixed by the data, not by the workers: a batched stage (reach, kinematics) gets the
+candidates of one block of 1024 consecutive enumeration indices, a per-candidate stage fixed
+chunks of consecutive candidates (:func:`units_of`). Every batch a stage vectorises over is
+then the same for any number or kind of workers, and so is every verdict.
 
-* Batched stages (reach, kinematics) get fixed blocks of consecutive enumeration indices, so
-  every batch a stage vectorises over is the same for any number of workers, which makes
-  results identical for any ``--workers``.
-* Per-candidate stages get small chunks, handed out as workers ask for them (a worker gets
-  the candidates it evaluated before while it has any left, so its models are reused, and
-  takes over another worker's otherwise): the heavy, uneven planners stay balanced.
+* :class:`InProcessExecutor` evaluates units in this process (``--workers 1``);
+* :class:`ProcessExecutor` on local processes, through ``concurrent.futures``'
+  ``ProcessPoolExecutor`` (an initializer builds each process's :class:`Worker`);
+* ``synth.funnel.cluster.DaskExecutor`` on a Dask cluster (the ``dask`` extra).
 
-Each stage ends at a barrier, so its wall time is measured on its own (the paper's Table II).
+Each keeps a bounded number of units in flight (:data:`IN_FLIGHT` per worker) and yields
+every finished one in turn; on Ctrl-C the units that finished are yielded before the
+interrupt goes on, and a worker that dies is one :class:`~synth.exceptions.WorkerError`
+after the finished units, so no finished work is lost. The parent writes outcomes to the
+store as they come (:mod:`synth.funnel.synthesis`); workers keep only a bounded cache of
+Pinocchio models.
 """
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
+import io
 import multiprocessing
-import multiprocessing.connection
 import os
+import pickle
 import signal
 import threading
 import time
-import traceback
 from abc import ABC, abstractmethod
-from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
+from concurrent.futures import wait as wait_futures
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from synth.exceptions import WorkerError
 from synth.funnel.cost_terms import survivor_terms
 from synth.funnel.stage import Candidate, Context, Stage, Verdict
 from synth.io.results import Record
@@ -41,6 +48,10 @@ from synth.model.task import Task
 from synth.physics.path import JointPath
 
 BLOCK_SIZE = 1024
+IN_FLIGHT = 2
+"""Units in flight per worker: one evaluated, one waiting, so no worker idles."""
+MODELS = 256
+"""Pinocchio models a worker keeps (the most recently used)."""
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
@@ -61,10 +72,47 @@ class Portable:
             candidate.composition.index, candidate.q_start, candidate.q_goal, path, candidate.data
         )
 
+    def encode(self) -> bytes:
+        """Exact bytes of the candidate for the store (numpy arrays bit for bit)."""
+        fields = (self.index, self.q_start, self.q_goal, self.waypoints, self.data)
+        return pickle.dumps(fields, protocol=5)
+
+    @classmethod
+    def decode(cls, blob: bytes) -> Portable:
+        """The candidate of :meth:`encode`; only numpy arrays and builtins are rebuilt."""
+        index, q_start, q_goal, waypoints, data = _ArraysOnly(io.BytesIO(blob)).load()
+        return cls(index, q_start, q_goal, waypoints, data)
+
+
+class _ArraysOnly(pickle.Unpickler):
+    """An unpickler that refuses every class but numpy's arrays, dtypes and scalars."""
+
+    ALLOWED = frozenset(
+        (module, name)
+        for prefix in ("numpy._core", "numpy.core")
+        for module, name in (
+            (f"{prefix}.numeric", "_frombuffer"),
+            (f"{prefix}.multiarray", "_reconstruct"),
+            (f"{prefix}.multiarray", "scalar"),
+        )
+    ) | {("numpy", "dtype"), ("numpy", "ndarray")}
+
+    def find_class(self, module: str, name: str) -> Any:
+        if (module, name) not in self.ALLOWED:
+            raise pickle.UnpicklingError(f"{module}.{name} is not part of a candidate")
+        return super().find_class(module, name)
+
 
 @dataclass(frozen=True)
 class Unit:
-    """Work for one worker: a stage over a block (first stage) or over some candidates."""
+    """Work for one worker: a stage over a block (first stage) or over some candidates.
+
+    Attributes:
+        stage: Stage position.
+        block: The block of the first stage's indices (``block * B + 1`` to ``(block + 1) *
+            B``) when ``candidates`` is empty; else the unit's number within the stage.
+        candidates: The candidates to evaluate (empty: every composition of the block).
+    """
 
     stage: int
     block: int
@@ -104,8 +152,24 @@ def record_of(verdict: Verdict, stage: str, passed: bool) -> Record:
     )
 
 
+def units_of(
+    stage: Stage, position: int, candidates: Sequence[Portable], block_size: int
+) -> list[Unit]:
+    """The fixed units of a stage over candidates in index order: one per block of the
+    enumeration for a batched stage, chunks of ``stage.chunk`` consecutive ones otherwise."""
+    if stage.batched:
+        by_block: dict[int, list[Portable]] = {}
+        for p in candidates:
+            by_block.setdefault((p.index - 1) // block_size, []).append(p)
+        return [Unit(position, b, tuple(members)) for b, members in sorted(by_block.items())]
+    return [
+        Unit(position, i // stage.chunk, tuple(candidates[i : i + stage.chunk]))
+        for i in range(0, len(candidates), stage.chunk)
+    ]
+
+
 class Worker:
-    """Evaluates units; keeps the Pinocchio models of the candidates it has seen."""
+    """Evaluates units; keeps the Pinocchio models of the candidates it saw last."""
 
     def __init__(
         self,
@@ -153,6 +217,7 @@ class Worker:
             else:
                 outcome.records.append(record_of(v, stage.name, False))
         self.context.forget([r.name for r in outcome.records if not r.passed])
+        self.context.keep(MODELS)
         return outcome
 
     def _with_terms(self, verdict: Verdict) -> Verdict:
@@ -167,56 +232,23 @@ def block_count(enumeration_size: int, block_size: int = BLOCK_SIZE) -> int:
     return -(-enumeration_size // block_size)
 
 
-class Scheduler:
-    """The units of one stage, handed out with worker affinity (see the module docstring)."""
-
-    def __init__(
-        self,
-        stage: Stage,
-        position: int,
-        pool: Sequence[Portable],
-        holders: dict[int, int],
-        blocks: int,
-        block_size: int,
-        workers: int,
-    ):
-        self.queues: list[deque[Unit]] = [deque() for _ in range(workers)]
-        if position == 0 and not pool:
-            for b in range(blocks):
-                self.queues[b % workers].append(Unit(0, b))
-        elif stage.batched:
-            by_block: dict[int, list[Portable]] = {}
-            for p in pool:
-                by_block.setdefault((p.index - 1) // block_size, []).append(p)
-            for b, members in sorted(by_block.items()):
-                owner = holders.get(members[0].index, b % workers)
-                self.queues[owner].append(Unit(position, b, tuple(members)))
-        else:
-            mine: list[list[Portable]] = [[] for _ in range(workers)]
-            for p in pool:
-                mine[holders.get(p.index, p.index % workers)].append(p)
-            for w, members in enumerate(mine):
-                for i in range(0, len(members), stage.chunk):
-                    self.queues[w].append(Unit(position, -1, tuple(members[i : i + stage.chunk])))
-
-    def next_for(self, worker: int) -> Unit | None:
-        if self.queues[worker]:
-            return self.queues[worker].popleft()
-        busiest = max(range(len(self.queues)), key=lambda w: len(self.queues[w]))
-        return self.queues[busiest].pop() if self.queues[busiest] else None
-
-
 class Executor(ABC):
-    """Runs the stages one after the other; subclasses say where units are evaluated."""
+    """Evaluates units somewhere; :meth:`map` yields each with its outcome as it finishes.
+
+    Attributes:
+        workers: Units evaluated at once.
+        kind: What evaluates them, for reports (``in-process``, ``local processes``, ``dask``).
+    """
 
     workers = 1
+    kind = "in-process"
 
     @abstractmethod
-    def run(self, position: int, scheduler: Scheduler) -> Iterator[tuple[int, Outcome]]:
-        """(worker, outcome) for every unit of the stage, as they finish."""
+    def map(self, units: Iterable[Unit]) -> Iterator[tuple[Unit, Outcome]]:
+        """(unit, outcome) for every unit, as they finish; units are taken lazily."""
 
-    def close(self) -> None:  # noqa: B027 - nothing to release by default
-        """Release the workers."""
+    def close(self, *, wait: bool = True) -> None:  # noqa: B027 - nothing to release here
+        """Release the workers; without ``wait`` (Ctrl-C, a failure) stop them at once."""
 
 
 class InProcessExecutor(Executor):
@@ -231,17 +263,72 @@ class InProcessExecutor(Executor):
     ):
         self.worker = Worker(task, library, stages, block_size)
 
-    def run(self, position: int, scheduler: Scheduler) -> Iterator[tuple[int, Outcome]]:
-        while (unit := scheduler.next_for(0)) is not None:
-            yield 0, self.worker.handle(unit)
+    def map(self, units: Iterable[Unit]) -> Iterator[tuple[Unit, Outcome]]:
+        for unit in units:
+            yield unit, self.worker.handle(unit)
+
+
+def in_flight(
+    units: Iterable[Unit],
+    submit: Callable[[Unit], Any],
+    first_done: Callable[[list[Any]], Iterable[Any]],
+    limit: int,
+    lost: Callable[[BaseException], BaseException | None],
+) -> Iterator[tuple[Unit, Outcome]]:
+    """Keep ``limit`` units submitted; yield each finished one in submission order of its
+    batch. A failure of the executor itself (``lost`` maps it to an error, None for a
+    unit's own exception) and Ctrl-C both yield the finished units first.
+
+    Args:
+        submit: Starts a unit, returns its future (``concurrent.futures`` or Dask).
+        first_done: Waits for at least one of the futures, returns the finished ones.
+    """
+    running: dict[Any, Unit] = {}
+    order: dict[Any, int] = {}
+    pending = iter(units)
+    count = 0
+    try:
+        while True:
+            while len(running) < limit:
+                unit = next(pending, None)
+                if unit is None:
+                    break
+                future = submit(unit)
+                running[future], order[future] = unit, count
+                count += 1
+            if not running:
+                return
+            failure = None
+            for future in sorted(first_done(list(running)), key=order.__getitem__):
+                unit = running.pop(future)
+                order.pop(future)
+                error = future.exception()
+                if error is None:
+                    yield unit, future.result()
+                elif failure is None:
+                    failure = error
+            if failure is not None:
+                yield from _finished(running)
+                raise lost(failure) or failure
+    except KeyboardInterrupt:
+        yield from _finished(running)
+        raise
+
+
+def _finished(running: dict[Any, Unit]) -> Iterator[tuple[Unit, Outcome]]:
+    """The units among ``running`` that finished without an error."""
+    for future, unit in list(running.items()):
+        if future.done() and not future.cancelled() and future.exception() is None:
+            running.pop(future)
+            yield unit, future.result()
 
 
 def die_with_parent(parent: int) -> None:
     """Have the kernel kill this process when its parent dies (Linux ``PR_SET_PDEATHSIG``).
 
-    Without it, a worker whose parent is killed (SIGKILL) keeps running: the workers were
-    forked from the same parent and hold each other's pipe ends, so none sees end-of-file.
-    Elsewhere a watchdog thread polls the parent's pid instead.
+    Without it, a worker whose parent is killed (SIGKILL) keeps running: forked workers hold
+    the ends of the pool's queues, so none sees end-of-file. Elsewhere a watchdog thread
+    polls the parent's pid instead.
     """
     try:
         libc = ctypes.CDLL(None, use_errno=True)
@@ -259,33 +346,29 @@ def _watch_parent(parent: int) -> None:
     os._exit(1)
 
 
-def _worker_main(
-    connection: multiprocessing.connection.Connection,
-    parent: int,
-    task: Task,
-    library: ModuleLibrary,
-    stages: Sequence[Stage],
-    block_size: int,
+_worker: Worker | None = None
+
+
+def _start_worker(
+    parent: int, task: Task, library: ModuleLibrary, stages: Sequence[Stage], block_size: int
 ) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    """The pool's initializer: one Worker per process; Ctrl-C is the parent's to handle."""
+    global _worker
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     die_with_parent(parent)
-    worker = Worker(task, library, stages, block_size)
-    try:
-        while True:
-            unit = connection.recv()
-            if unit is None:
-                return
-            connection.send(("outcome", worker.handle(unit)))
-    except (EOFError, BrokenPipeError):  # the parent went away
-        return
-    except BaseException:  # report the bug to the parent rather than dying silently
-        connection.send(("error", traceback.format_exc()))
+    _worker = Worker(task, library, stages, block_size)
+
+
+def _handle(unit: Unit) -> Outcome:
+    assert _worker is not None, "the pool's initializer did not run"
+    return _worker.handle(unit)
 
 
 class ProcessExecutor(Executor):
-    """Evaluates units on W local processes (fork where available), two units in flight each."""
+    """Evaluates units on W local processes (``concurrent.futures.ProcessPoolExecutor``,
+    forked where the platform can)."""
 
-    IN_FLIGHT = 2
+    kind = "local processes"
 
     def __init__(
         self,
@@ -296,61 +379,46 @@ class ProcessExecutor(Executor):
         block_size: int = BLOCK_SIZE,
     ):
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-        context: Any = multiprocessing.get_context(method)
         self.workers = workers
-        self.connections: list[multiprocessing.connection.Connection] = []
-        self.processes: list[Any] = []
-        for _ in range(workers):
-            parent, child = context.Pipe()
-            process = context.Process(
-                target=_worker_main,
-                daemon=True,
-                args=(child, os.getpid(), task, library, stages, block_size),
-            )
-            process.start()
-            child.close()
-            self.connections.append(parent)
-            self.processes.append(process)
+        self.pool = ProcessPoolExecutor(
+            workers,
+            mp_context=multiprocessing.get_context(method),
+            initializer=_start_worker,
+            initargs=(os.getpid(), task, library, list(stages), block_size),
+        )
 
-    def run(self, position: int, scheduler: Scheduler) -> Iterator[tuple[int, Outcome]]:
-        busy = [0] * self.workers
-        for w in range(self.workers):
-            for _ in range(self.IN_FLIGHT):
-                unit = scheduler.next_for(w)
-                if unit is not None:
-                    self.connections[w].send(unit)
-                    busy[w] += 1
-        while any(busy):
-            ready = multiprocessing.connection.wait(
-                [c for w, c in enumerate(self.connections) if busy[w]]
-            )
-            for ready_one in ready:
-                w = next(i for i, c in enumerate(self.connections) if c is ready_one)
-                connection = self.connections[w]
-                try:
-                    kind, payload = connection.recv()
-                except EOFError:
-                    raise RuntimeError(
-                        f"worker {w} died (exit code {self.processes[w].exitcode})"
-                    ) from None
-                if kind == "error":
-                    raise RuntimeError(f"worker {w} failed:\n{payload}")
-                busy[w] -= 1
-                unit = scheduler.next_for(w)
-                if unit is not None:
-                    self.connections[w].send(unit)
-                    busy[w] += 1
-                yield w, payload
+    def map(self, units: Iterable[Unit]) -> Iterator[tuple[Unit, Outcome]]:
+        def first_done(futures: list[Future[Outcome]]) -> set[Future[Outcome]]:
+            return wait_futures(futures, return_when=FIRST_COMPLETED).done
 
-    def close(self) -> None:
-        for connection, process in zip(self.connections, self.processes, strict=True):
-            with contextlib.suppress(BrokenPipeError, OSError):
-                connection.send(None)
-            process.join(timeout=2)
+        return in_flight(
+            units,
+            lambda unit: self.pool.submit(_handle, unit),
+            first_done,
+            IN_FLIGHT * self.workers,
+            _lost_process,
+        )
+
+    def close(self, *, wait: bool = True) -> None:
+        """Shut the pool down; without ``wait`` (Ctrl-C, a failure) stop the processes."""
+        if wait:
+            self.pool.shutdown(wait=True)
+            return
+        processes = list(getattr(self.pool, "_processes", {}).values())
+        self.pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
             if process.is_alive():
                 process.terminate()
-                process.join(timeout=2)
-            connection.close()
+        for process in processes:
+            process.join(timeout=5)
+
+
+def _lost_process(error: BaseException) -> BaseException | None:
+    if isinstance(error, BrokenProcessPool):
+        return WorkerError(
+            "a worker process died (killed, or out of memory); the finished work is kept"
+        )
+    return None
 
 
 def default_workers() -> int:

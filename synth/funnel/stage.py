@@ -74,16 +74,21 @@ class Context:
         self._robots: dict[str, Robot] = {}
 
     def robot(self, composition: Composition) -> Robot:
-        robot = self._robots.get(composition.name)
+        robot = self._robots.pop(composition.name, None)  # re-inserted: last used goes last
         if robot is None:
             robot = Robot.from_composition(composition)
-            self._robots[composition.name] = robot
+        self._robots[composition.name] = robot
         return robot
 
     def forget(self, names: Sequence[str]) -> None:
         """Drop the robots of rejected compositions."""
         for name in names:
             self._robots.pop(name, None)
+
+    def keep(self, count: int) -> None:
+        """Drop all but the ``count`` robots used last (a bounded cache)."""
+        for name in list(self._robots)[: max(0, len(self._robots) - count)]:
+            del self._robots[name]
 
 
 class Stage(ABC):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import json
 import os
-import time
-from collections.abc import Callable, Sequence
+import tempfile
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -13,19 +13,21 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from synth._version import __version__
+from synth.exceptions import ResultsError, WorkerError
 from synth.funnel import KinematicsStage, PathStage, ReachStage, Stage, StaticStage
 from synth.funnel.executor import (
     BLOCK_SIZE,
     Executor,
     InProcessExecutor,
-    Portable,
     ProcessExecutor,
-    Scheduler,
     block_count,
     default_workers,
 )
 from synth.funnel.obstacles import ObstaclesStage
+from synth.funnel.runner import run_stages, summaries
 from synth.io.folder import ResultsFolder, atomic_write, library_hash, sha256_bytes, task_hash
+from synth.io.journal import RunStore
+from synth.io.record_view import StoredRecords, lazy_or_filtered
 from synth.io.report import paper_reference, planner_tally
 from synth.io.results import (
     DATABASE,
@@ -79,26 +81,33 @@ class SynthesisResult:
         library: The module library.
         total: N, the number of compositions (eq. 2).
         stages: One summary per stage that finished, in order.
-        records: Every composition's record that a finished stage decided, by index.
-        workers: Worker processes used.
+        records: Every composition's record that a finished stage decided, by index: read
+            lazily from the run's store (:class:`~synth.io.record_view.StoredRecords`), or, for
+            a best-K search, the decided ones in memory.
+        workers: Units evaluated at once (worker processes, or a cluster's threads).
         interrupted: True when the run stopped early (Ctrl-C); finished work is kept.
         out: The results folder, when one was written.
         search: What a best-K search (``best=K``) decided, or None for the whole funnel.
+        executor: Where the units ran: ``in-process``, ``local processes`` or ``dask``.
     """
 
     task: Task
     library: ModuleLibrary
     total: int
     stages: tuple[StageSummary, ...]
-    records: dict[int, Record]
+    records: Mapping[int, Record]
     workers: int
     interrupted: bool = False
     out: Path | None = None
     search: SearchReport | None = None
+    executor: str = "in-process"
 
     @property
-    def survivors(self) -> tuple[Record, ...]:
-        """Records of the compositions that passed every filtering stage, by index."""
+    def survivors(self) -> Sequence[Record]:
+        """Records of the compositions that passed every filtering stage, by index (read on
+        demand from the store)."""
+        if isinstance(self.records, StoredRecords):
+            return self.records.survivors()
         return tuple(r for _, r in sorted(self.records.items()) if r.passed)
 
     @property
@@ -115,10 +124,19 @@ class SynthesisResult:
 
     def record(self, name: str) -> Record:
         """The record of a composition by name."""
+        if isinstance(self.records, StoredRecords):
+            found = self.records.named(name)
+            if found is None:
+                raise KeyError(name)
+            return found
         for r in self.records.values():
             if r.name == name:
                 return r
         raise KeyError(name)
+
+    def planner_records(self) -> Iterator[Record]:
+        """The records of the compositions the obstacles stages decided."""
+        return lazy_or_filtered(self.records, "obstacles")
 
     def summary(self) -> dict[str, Any]:
         """The content of ``summary.json``."""
@@ -143,12 +161,13 @@ class SynthesisResult:
                 }
                 for s in self.stages
             ],
-            "planners": planner_tally(self.records.values()),
+            "planners": planner_tally(self.planner_records()),
             "survivors": self.survivor_names,
             "objective": self.task.objective.as_dict(),
             "ranking": [r.as_dict() for r in self.ranked()],
             "search": self.search.as_dict() if self.search else None,
             "workers": self.workers,
+            "executor": self.executor,
             "cores": os.cpu_count(),
             "interrupted": self.interrupted,
             "paper": paper_reference() if self.task.is_default() and not self.search else None,
@@ -172,20 +191,34 @@ def synthesize(
     stages: Sequence[Stage] | None = None,
     block_size: int = BLOCK_SIZE,
     best: int | None = None,
+    resume: bool = False,
+    scheduler: str | None = None,
+    dask_local: int | None = None,
+    blocks: Sequence[int] | None = None,
 ) -> SynthesisResult:
     """Run every composition of ``library`` through the funnel for ``task``.
+
+    Records go to the run's store as the stages decide them (a temporary one without
+    ``out``); the result reads them from there.
 
     Args:
         task: The task (the seed paper's when None).
         library: The module library (the shipped ``paper`` library when None).
         workers: Local worker processes (all cores when None; 1 runs in this process).
         out: A folder to write the results to (created; existing results are replaced).
-        progress: Called as blocks finish: progress(stage, done, entering).
+        progress: Called as units finish: progress(stage, done, entering).
         stages: The stages to run (``funnel_stages(task)`` when None).
-        block_size: Compositions per block of work.
+        block_size: Compositions per block of work (a resumed run keeps its own).
         best: Find the ``best`` compositions by the task's objective, provably, deciding
-            compositions in ascending order of its module terms (:mod:`synth.funnel.best`), instead
-            of deciding every composition.
+            compositions in ascending order of its module terms (:mod:`synth.funnel.best`),
+            instead of deciding every composition.
+        resume: Continue the interrupted run in ``out`` (the same task and library, checked
+            by their content hashes): decided compositions are kept, the rest decided.
+        scheduler: The address of a Dask scheduler to run the units on (``tcp://HOST:8786``;
+            the ``dask`` extra).
+        dask_local: Start a Dask ``LocalCluster`` of this many worker processes instead.
+        blocks: Decide only these blocks of the enumeration (block b holds the indices
+            ``b * block_size + 1`` to ``(b + 1) * block_size``), e.g. a seeded sample.
 
     Returns:
         The result; on Ctrl-C, the result of the stages that finished, marked interrupted.
@@ -195,17 +228,41 @@ def synthesize(
     stages = list(stages) if stages is not None else funnel_stages(task)
     total = Enumeration(library, task.min_dof, task.max_dof).size  # len() overflows
     check_resources(task, library, total)
+    if resume and out is None:
+        raise ResultsError("--resume: give the results folder of the run to continue")
+    if resume and best is not None:
+        raise ResultsError("--resume continues a run of the whole funnel; --best is not resumable")
+    meta = _meta(task, library, stages, block_size, blocks, best)
+    if resume:  # checked before any worker starts or any file changes
+        meta["plan"] = _resumable(Path(str(out)), meta)
+    block_size, chosen = meta["plan"]["block_size"], meta["plan"]["blocks"]
     workers = max(1, min(workers or default_workers(), block_count(total, block_size)))
-    guard = ResultsFolder(out).open() if out is not None else None
-    folder = guard.path if guard is not None else None
+    executor = _executor(task, library, stages, workers, block_size, scheduler, dask_local)
     try:
+        guard = ResultsFolder(out).open(keep_store=resume) if out is not None else None
+    except BaseException:
+        executor.close(wait=False)
+        raise
+    try:
+        if guard is not None:
+            folder: Path | None = guard.path
+            store_folder, keep = guard.path, None
+        else:
+            folder, temporary = None, tempfile.TemporaryDirectory(prefix="synth-")
+            store_folder, keep = Path(temporary.name), temporary
+        store = RunStore(store_folder / DATABASE)
+        if not resume:
+            store.write_meta(meta)
         if best is not None:
             from synth.funnel.best import synthesize_best
 
             return synthesize_best(
-                task, library, stages, workers, folder, best, block_size, progress
+                task, library, stages, executor, folder, store, best, block_size, progress
             )
-        return _run_funnel(task, library, stages, total, workers, block_size, folder, progress)
+        everything = list(range(block_count(total, block_size))) if chosen is None else chosen
+        return _run_funnel(
+            task, library, stages, total, executor, store, everything, block_size, progress, keep
+        )
     finally:
         if guard is not None:
             guard.release()
@@ -216,123 +273,159 @@ def _run_funnel(
     library: ModuleLibrary,
     stages: list[Stage],
     total: int,
-    workers: int,
+    executor: Executor,
+    store: RunStore,
+    blocks: list[int],
     block_size: int,
-    folder: Path | None,
     progress: Progress | None,
+    keep: object,
 ) -> SynthesisResult:
-    blocks = block_count(total, block_size)
-    store = _open_store(folder, task, library) if folder else None
-    records: dict[int, Record] = {}
-    summaries: list[StageSummary] = []
+    """Every stage over the store, then the result (read from the store) and its folder."""
+    folder = None if keep is not None else store.path.parent
     interrupted = False
-    executor: Executor = (
-        InProcessExecutor(task, library, stages, block_size)
-        if workers == 1
-        else ProcessExecutor(task, library, stages, workers, block_size)
-    )
-    pool: list[Portable] = []  # the candidates alive after the last filtering stage
-    entered: list[Portable] = []  # the candidates that entered it
-    holders: dict[int, int] = {}  # which worker evaluated a candidate last
     try:
-        cumulative, before = 0.0, 0.0
-        for position, stage in enumerate(stages):
-            source = entered if stage.baseline else pool
-            count = total if position == 0 else len(source)
-            scheduler = Scheduler(
-                stage, position, source, holders, blocks, block_size, executor.workers
-            )
-            if progress:
-                progress(stage.name, 0, count)
-            started = time.perf_counter()
-            done, passed = 0, []
-            for w, outcome in executor.run(position, scheduler):
-                done += outcome.entered
-                if stage.baseline:
-                    changed = [_with_baseline(records[r.index], r) for r in outcome.records]
-                else:
-                    changed = outcome.records
-                    for p in outcome.passed:
-                        holders[p.index] = w
-                    passed.extend(outcome.passed)
-                for r in changed:
-                    records[r.index] = r
-                if store:
-                    store.write(changed)
-                if progress:
-                    progress(stage.name, done, count)
-            seconds = time.perf_counter() - started
-            if stage.baseline:  # beside the stage before it: the funnel up to there, plus its own
-                remaining = sum(
-                    bool(records[p.index].data.get(stage.name, {}).get("passed")) for p in source
-                )
-                at = before + seconds
-            else:
-                entered, pool = source, sorted(passed, key=lambda p: p.index)
-                remaining = len(pool)
-                before, cumulative = cumulative, cumulative + seconds
-                at = cumulative
-            summaries.append(StageSummary(stage.name, remaining, at, seconds, count))
+        run_stages(
+            store,
+            stages,
+            executor,
+            total=total,
+            blocks=blocks,
+            block_size=block_size,
+            progress=progress,
+        )
     except KeyboardInterrupt:
         interrupted = True
+        executor.close(wait=False)
+    except WorkerError as e:
+        executor.close(wait=False)
+        store.close()
+        where = f"; continue with: synth run --resume {folder}" if folder else ""
+        raise WorkerError(f"{e}{where}") from e
     except BaseException:
-        executor.close()
-        if store:
-            store.close()
+        executor.close(wait=False)
+        store.close()
         raise
     executor.close()
     result = SynthesisResult(
-        task, library, total, tuple(summaries), records, workers, interrupted, folder
+        task,
+        library,
+        total,
+        tuple(summaries(store, stages)),
+        StoredRecords(store.path.parent, keep),
+        executor.workers,
+        interrupted,
+        folder,
+        executor=executor.kind,
     )
     return finish_results(result, folder, store)
+
+
+def _executor(
+    task: Task,
+    library: ModuleLibrary,
+    stages: Sequence[Stage],
+    workers: int,
+    block_size: int,
+    scheduler: str | None,
+    dask_local: int | None,
+) -> Executor:
+    """Where the units run: a Dask cluster when asked, else local processes or this one."""
+    if scheduler is not None or dask_local is not None:
+        from synth.funnel.cluster import DaskExecutor
+
+        return DaskExecutor(
+            task, library, stages, block_size, address=scheduler, local_workers=dask_local
+        )
+    if workers == 1:
+        return InProcessExecutor(task, library, stages, block_size)
+    return ProcessExecutor(task, library, stages, workers, block_size)
 
 
 def finish_results(
     result: SynthesisResult, folder: Path | None, store: RecordStore | None
 ) -> SynthesisResult:
     """Write the results folder of a finished (or interrupted) run and close its store."""
-    if folder and store:
-        try:
+    if store is None:
+        return result
+    try:
+        if folder:
             write_results(result, folder, store)
-        finally:
-            store.close()
+    finally:
+        if isinstance(result.records, StoredRecords):
+            result.records.close()  # reopened on demand; the writer's close checkpoints
+        store.close()
     return result
 
 
-def _with_baseline(record: Record, verdict: Record) -> Record:
-    """A funnel record with a baseline stage's verdict added under data[stage]."""
-    entry = {
-        "passed": verdict.passed,
-        "reason": verdict.reason,
-        **verdict.data.get(verdict.stage, {}),
-    }
-    return Record(
-        record.index,
-        record.name,
-        record.dof,
-        record.stage,
-        record.passed,
-        record.reason,
-        {**record.data, verdict.stage: entry},
-    )
-
-
-def _open_store(folder: Path, task: Task, library: ModuleLibrary) -> RecordStore:
-    """A new store in a folder that ResultsFolder has checked, locked and cleaned."""
-    store = RecordStore(folder / DATABASE)
+def _meta(
+    task: Task,
+    library: ModuleLibrary,
+    stages: Sequence[Stage],
+    block_size: int,
+    blocks: Sequence[int] | None,
+    best: int | None,
+) -> dict[str, Any]:
+    """The run facts for the store's ``meta`` table: versions, task, library, hashes, and
+    the plan (block size, blocks, stages, best-K) that a resumed run must keep."""
     data = task_dict(task)
-    store.write_meta(
-        {
-            "synth": __version__,
-            "format": FORMAT,
-            "task": data,
-            "task_sha256": task_hash(data),
-            "library_path": str(library.path),
-            "library_modules": list(library.modules),
-            "library_sha256": library_hash(m.path for m in library),
-        }
-    )
-    return store
+    return {
+        "synth": __version__,
+        "format": FORMAT,
+        "task": data,
+        "task_sha256": task_hash(data),
+        "library_path": str(library.path),
+        "library_modules": list(library.modules),
+        "library_sha256": library_hash(m.path for m in library),
+        "plan": {
+            "block_size": block_size,
+            "blocks": None if blocks is None else sorted({int(b) for b in blocks}),
+            "stages": [s.name for s in stages],
+            "best": best,
+        },
+    }
+
+
+def content_hash(task_data: Any) -> str:
+    """The sha256 of a task's content: its JSON form without the file it was read from."""
+    if not isinstance(task_data, dict):
+        return "none"
+    return task_hash({k: v for k, v in task_data.items() if k != "source"})
+
+
+def _resumable(folder: Path, meta: Mapping[str, Any]) -> dict[str, Any]:
+    """The plan of the run in ``folder``, checked to be made for this task, library and
+    stages; one ResultsError line otherwise."""
+    from synth.io.folder import MARKER
+    from synth.io.results import read_meta
+
+    if not (folder / MARKER).is_file() or not (folder / DATABASE).is_file():
+        raise ResultsError(
+            f"{folder}: nothing to resume (no results folder of synth with a {DATABASE}); "
+            "start the run without --resume"
+        )
+    stored = read_meta(folder)
+    plan = stored.get("plan")
+    if not isinstance(plan, dict) or plan.get("best") is not None:
+        raise ResultsError(f"{folder}: not a resumable run (a --best search or an older synth)")
+    task = stored.get("task")
+    theirs, ours = content_hash(task), content_hash(meta["task"])
+    if theirs != ours:
+        name = task.get("name") if isinstance(task, dict) else None
+        raise ResultsError(
+            f"{folder}: made for another task ({name!r}, content sha256 {theirs[:12]}...; "
+            f"this task's is {ours[:12]}...): give the same task and --planner, or another --out"
+        )
+    if stored.get("library_sha256") != meta["library_sha256"]:
+        raise ResultsError(
+            f"{folder}: made for another library ({stored.get('library_path')}, sha256 "
+            f"{str(stored.get('library_sha256'))[:12]}...; this library's is "
+            f"{meta['library_sha256'][:12]}...): give the same --library, or another --out"
+        )
+    if plan.get("stages") != meta["plan"]["stages"]:
+        raise ResultsError(
+            f"{folder}: made for the stages {plan.get('stages')}, not {meta['plan']['stages']}"
+        )
+    return plan
 
 
 def survivor_document(record: Record, task: Task) -> dict[str, Any]:
@@ -371,16 +464,17 @@ def write_results(result: SynthesisResult, folder: Path, store: RecordStore) -> 
     survivors = folder / SURVIVORS
     survivors.mkdir(exist_ok=True)
     enumeration = Enumeration(result.library, result.task.min_dof, result.task.max_dof)
-    files: dict[str, str] = {}
-    pending: list[tuple[Path, str]] = []
-    for record in result.survivors:
+    for record in result.survivors:  # one at a time: the survivors are read from the store
         composition = enumeration.at(record.index)
         document = survivor_document(record, result.task)
-        pending.append((survivors / f"{record.name}.urdf", assemble_urdf(composition)))
-        pending.append((survivors / f"{record.name}.json", json.dumps(document, indent=1)))
-    pending.append((folder / SUMMARY, json.dumps(result.summary(), indent=2)))
-    for path, text in pending:
-        files[path.relative_to(folder).as_posix()] = sha256_bytes(text.encode("utf-8"))
-    store.write_files(files)
-    for path, text in pending:
-        atomic_write(path, text)
+        _write_hashed(folder, store, survivors / f"{record.name}.urdf", assemble_urdf(composition))
+        _write_hashed(
+            folder, store, survivors / f"{record.name}.json", json.dumps(document, indent=1)
+        )
+    _write_hashed(folder, store, folder / SUMMARY, json.dumps(result.summary(), indent=2))
+
+
+def _write_hashed(folder: Path, store: RecordStore, path: Path, text: str) -> None:
+    """Record a file's sha256 in the store, then write it into place."""
+    store.write_files({path.relative_to(folder).as_posix(): sha256_bytes(text.encode("utf-8"))})
+    atomic_write(path, text)

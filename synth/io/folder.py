@@ -102,12 +102,21 @@ class ResultsFolder:
     def __enter__(self) -> ResultsFolder:
         return self.open()
 
-    def open(self) -> ResultsFolder:
-        """Check, mark, lock and clean the folder; raise ResultsError when it is not safe."""
+    def open(self, *, keep_store: bool = False) -> ResultsFolder:
+        """Check, mark, lock and clean the folder; raise ResultsError when it is not safe.
+
+        Args:
+            keep_store: Keep the record store (to resume the run that wrote it): only the
+                summary and the survivor files are removed.
+        """
+        if keep_store and not (self.path / MARKER).is_file():
+            raise ResultsError(
+                f"{self.path}: not a results folder of synth (no {MARKER}); nothing to resume"
+            )
         self._check()
         self._acquire()
         try:
-            self._clean()
+            self._clean(keep_store)
         except BaseException:
             self.release()
             raise
@@ -181,9 +190,9 @@ class ResultsFolder:
                 self._lock.close()
             self._lock = None
 
-    def _clean(self) -> None:
+    def _clean(self, keep_store: bool = False) -> None:
         """Remove the files of an earlier run: the summary first, then the store, survivors."""
-        for name in _OWN:
+        for name in _OWN[:1] if keep_store else _OWN:
             with contextlib.suppress(FileNotFoundError):
                 (self.path / name).unlink()
         survivors = self.path / "survivors"

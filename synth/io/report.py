@@ -174,7 +174,7 @@ def table_ii(
 def planner_comparison(result: Any) -> str:
     """Path length and smoothness of both planners on the compositions both solved."""
     both = []
-    for record in result.records.values():
+    for record in result.planner_records():
         a, b = record.data.get("obstacles"), record.data.get("obstacles:rrt")
         if (
             isinstance(a, dict)

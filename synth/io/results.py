@@ -92,6 +92,12 @@ def to_json(value: Any) -> Any:
     return value
 
 
+def record_row(r: Record) -> tuple[int, str, int, str, int, str, str]:
+    """A record as a row of the ``compositions`` table."""
+    data = json.dumps(to_json(r.data), separators=(",", ":"))
+    return (r.index, r.name, r.dof, r.stage, int(r.passed), r.reason, data)
+
+
 class RecordStore:
     """The SQLite table of composition records, written as a run proceeds."""
 
@@ -135,21 +141,18 @@ class RecordStore:
         """Insert or replace records and commit."""
         self.connection.executemany(
             "INSERT OR REPLACE INTO compositions VALUES (?, ?, ?, ?, ?, ?, ?)",
-            [
-                (
-                    r.index,
-                    r.name,
-                    r.dof,
-                    r.stage,
-                    int(r.passed),
-                    r.reason,
-                    json.dumps(to_json(r.data), separators=(",", ":")),
-                )
-                for r in records
-            ],
+            map(record_row, records),
         )
-        write_terms(self.connection, records)
+        self.write_terms(records)
         self.connection.commit()
+
+    def write_terms(self, records: Sequence[Record]) -> None:
+        """Mirror the survivors' cost terms in the ``terms`` table (no commit)."""
+        write_terms(self.connection, records)
+
+    def _select(self, query: str, args: Sequence[object] = ()) -> Iterator[Record]:
+        for row in self.connection.execute(query, args):
+            yield _record(self.path, row)
 
     def close(self) -> None:
         self.connection.commit()
