@@ -9,9 +9,11 @@ from synth.exceptions import (
     ModelError,
     ModuleError,
     ResultsError,
+    SchedulerError,
     SynthError,
     TaskError,
     VerificationError,
+    WorkerError,
 )
 from synth.funnel.best import SearchReport
 from synth.funnel.synthesis import SynthesisResult, funnel_stages, synthesize
@@ -53,6 +55,7 @@ __all__ = [
     "Record",
     "ResultsError",
     "Robot",
+    "SchedulerError",
     "SearchReport",
     "Sphere",
     "StageSummary",
@@ -64,6 +67,7 @@ __all__ = [
     "Term",
     "VerificationError",
     "Waypoint",
+    "WorkerError",
     "__version__",
     "assemble_urdf",
     "count_compositions",

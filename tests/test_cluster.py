@@ -7,9 +7,11 @@ it; ``.ci/run`` installs it and runs them. The missing-extra error is tested eit
 from __future__ import annotations
 
 import builtins
+import contextlib
 import importlib.util
 import json
 import sqlite3
+from collections.abc import Iterator
 
 import pytest
 from typer.testing import CliRunner
@@ -74,14 +76,47 @@ def test_an_unknown_scheduler_address_is_one_line(monkeypatch, tmp_path, address
     assert len(lines) == 1 and f"--scheduler {address}: cannot reach" in lines[0], lines
 
 
+@pytest.fixture(scope="module")
+def local(tmp_path_factory):
+    """The small funnel on local processes."""
+    out = tmp_path_factory.mktemp("local")
+    result = synthesize(small_task(**PROPOSED), load_library(), workers=2, out=out, block_size=64)
+    return result, out
+
+
 @needs_dask
-def test_a_local_cluster_gives_the_local_executors_verdicts(tmp_path):
+def test_a_local_cluster_gives_the_local_executors_verdicts(tmp_path, local):
+    result, out = local
     task = small_task(**PROPOSED)
-    local = synthesize(task, load_library(), workers=2, out=tmp_path / "local", block_size=64)
-    dask = synthesize(task, load_library(), dask_local=2, out=tmp_path / "dask", block_size=64)
-    assert dask.executor == "dask" and dask.workers == 2 and local.executor == "local processes"
-    assert verdicts(tmp_path / "dask") == verdicts(tmp_path / "local")
-    assert read_summary(tmp_path / "dask")["survivors"] == local.survivor_names
+    dask = synthesize(task, load_library(), dask_local=2, out=tmp_path, block_size=64)
+    assert dask.executor == "dask" and dask.workers == 2 and result.executor == "local processes"
+    assert verdicts(tmp_path) == verdicts(out)
+    assert read_summary(tmp_path)["survivors"] == result.survivor_names
     assert [(s.name, s.entered, s.remaining) for s in dask.stages] == [
-        (s.name, s.entered, s.remaining) for s in local.stages
+        (s.name, s.entered, s.remaining) for s in result.stages
     ]
+
+
+@needs_dask
+def test_a_scheduler_address_runs_on_its_workers(tmp_path, local):
+    _, out = local
+    with distributed_cluster(2) as address:
+        dask = synthesize(
+            small_task(**PROPOSED), load_library(), scheduler=address, out=tmp_path, block_size=64
+        )
+    assert dask.executor == "dask" and dask.workers == 2
+    assert verdicts(tmp_path) == verdicts(out)
+
+
+@contextlib.contextmanager
+def distributed_cluster(workers: int) -> Iterator[str]:
+    """A LocalCluster's scheduler address, as 'dask scheduler' and 'dask worker' would give."""
+    from distributed import LocalCluster
+
+    cluster = LocalCluster(
+        n_workers=workers, threads_per_worker=1, dashboard_address=None, silence_logs=50
+    )
+    try:
+        yield cluster.scheduler_address
+    finally:
+        cluster.close()
