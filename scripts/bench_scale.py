@@ -8,10 +8,10 @@ the whole process tree (proportional set sizes, sampled every 0.2 s, so pages sh
 forked workers are counted once), the core count and the executor.
 
 8 DOF (671,844 compositions) runs on a seeded sample of the first stage's blocks by default
-(``--sample8``, the fraction of blocks; every block is a fixed run of consecutive indices, so
-the sampled compositions are decided exactly as in the full run), or whole with
-``--sample8 1``. ``--time-limit`` stops any run after that many seconds (the stages that
-finished are reported, the run marked interrupted).
+(``--sample 8=0.25``: a quarter of the blocks; every block is a fixed run of 1024 consecutive
+indices, so the sampled compositions are decided exactly as in the whole run); any DOF can be
+sampled (``--sample 7=0.1``) or run whole (``--sample 8=1``). ``--time-limit`` stops any run
+after that many seconds (the stages that finished are reported, the run marked interrupted).
 """
 
 from __future__ import annotations
@@ -119,7 +119,7 @@ def run_one(args: argparse.Namespace) -> dict[str, Any]:
             raise KeyboardInterrupt
 
     options: dict[str, Any] = {}
-    sample = args.sample8 if dof >= 8 else 1.0
+    sample = dict(args.sample).get(dof, 1.0)
     if sample < 1.0:
         options["blocks"] = sample_blocks(task, library, sample, args.seed)
     out = Path(tempfile.mkdtemp(prefix=f"bench_scale_{dof}_"))
@@ -173,6 +173,17 @@ def table(run: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _dof_fraction(text: str) -> tuple[int, float]:
+    dof, _, fraction = text.partition("=")
+    try:
+        pair = int(dof), float(fraction)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give DOF=FRACTION, e.g. 8=0.25") from None
+    if not 0 < pair[1] <= 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: the fraction must be in (0, 1]")
+    return pair
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--dof", type=int, nargs="+", default=[6, 7, 8], help="max DOF values")
@@ -181,7 +192,11 @@ def main() -> None:
         "--planner", default="proposed", choices=["proposed", "rrt", "cascade", "both"]
     )
     parser.add_argument(
-        "--sample8", type=float, default=0.25, help="fraction of blocks run at 8 DOF and more"
+        "--sample",
+        type=_dof_fraction,
+        nargs="*",
+        default=[(8, 0.25)],
+        help="DOF=FRACTION: the fraction of blocks run at that DOF (default 8=0.25)",
     )
     parser.add_argument("--seed", type=int, default=8, help="seed of the block sample")
     parser.add_argument("--time-limit", type=float, default=None, help="seconds per run")
@@ -194,7 +209,7 @@ def main() -> None:
     runs = []
     for dof in args.dof:
         command = [sys.executable, __file__, "--one", str(dof), "--planner", args.planner]
-        command += ["--sample8", str(args.sample8), "--seed", str(args.seed)]
+        command += ["--sample", *(f"{d}={f}" for d, f in args.sample), "--seed", str(args.seed)]
         if args.workers:
             command += ["--workers", str(args.workers)]
         if args.time_limit:
