@@ -50,8 +50,9 @@ from synth.physics.path import JointPath
 BLOCK_SIZE = 1024
 IN_FLIGHT = 2
 """Units in flight per worker: one evaluated, one waiting, so no worker idles."""
-MODELS = 256
-"""Pinocchio models a worker keeps (the most recently used)."""
+MODELS = 32
+"""Pinocchio models a worker keeps (the most recently used; with its collision model a
+6-DOF robot takes about 1.2 MB)."""
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
