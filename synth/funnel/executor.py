@@ -219,6 +219,7 @@ class Worker:
                 outcome.records.append(record_of(v, stage.name, False))
         self.context.forget([r.name for r in outcome.records if not r.passed])
         self.context.keep(MODELS)
+        trim_heap()
         return outcome
 
     def _with_terms(self, verdict: Verdict) -> Verdict:
@@ -227,6 +228,33 @@ class Worker:
         robot = self.context.robot(c.composition)
         terms = survivor_terms(robot, self.task, c.path, c.data)
         return Verdict(verdict.passed, verdict.reason, c.but(data={"terms": terms}))
+
+
+def trim_heap() -> None:
+    """Hand the heap's free pages back to the kernel (glibc's ``malloc_trim``; elsewhere
+    nothing). Without it a worker's resident memory creeps up unit after unit although what
+    it holds is bounded: the freed models and arrays leave the heap fragmented (measured on
+    the 7-DOF obstacles stage: +0.6 MB a candidate without, flat with). A trim walks the
+    heap (tens of ms for a few hundred MB), so it runs at most every :data:`TRIM_SECONDS`."""
+    global _trimmed
+    now = time.monotonic()
+    if _LIBC is not None and now - _trimmed >= TRIM_SECONDS:
+        _LIBC.malloc_trim(0)
+        _trimmed = time.monotonic()
+
+
+def _libc() -> Any:
+    try:
+        libc = ctypes.CDLL(None)
+        libc.malloc_trim  # noqa: B018 - glibc only
+    except (OSError, AttributeError):
+        return None
+    return libc
+
+
+_LIBC = _libc()
+TRIM_SECONDS = 2.0
+_trimmed = 0.0
 
 
 def block_count(enumeration_size: int, block_size: int = BLOCK_SIZE) -> int:
