@@ -23,18 +23,23 @@ from synth.model.composition import Composition, Enumeration, count_compositions
 from synth.model.costs import Objective, Ranked, Term
 from synth.model.library import ModuleLibrary, load_library
 from synth.model.module import JointSpec, ModuleSpec, parse_module
+from synth.model.shapes import Box, Capsule, Cylinder, Floor, Sphere
 from synth.model.targets import IKSettings, Target
-from synth.model.task import PlannerSettings, Sphere, Task, Waypoint
+from synth.model.task import PlannerSettings, Task, Waypoint
 from synth.physics.collision import CollisionModel, Contact, Obstacle
 from synth.physics.path import JointPath
 from synth.physics.robot import Robot
 
 __all__ = [
+    "Box",
+    "Capsule",
     "CollisionModel",
     "Composition",
     "CompositionError",
     "Contact",
+    "Cylinder",
     "Enumeration",
+    "Floor",
     "IKSettings",
     "JointPath",
     "JointSpec",

@@ -220,7 +220,9 @@ def task(
     typer.echo(f"  start {list(t.start.position)}  goal {list(t.goal.position)}")
     typer.echo(f"  payload force {list(t.force)} N, moment {list(t.moment)} N m")
     for o in t.obstacles:
-        typer.echo(f"  obstacle {o.name or ''} centre {list(o.center)} radius {o.radius:g} m")
+        typer.echo(f"  obstacle {o.name or ''} {o.describe()}")
+    if t.floor is not None:
+        typer.echo(f"  floor at z = {t.floor.height:g} m")
     typer.echo(
         f"  dt {t.dt:g}, DOF {t.min_dof}..{t.max_dof}, planner {t.planner.method}, seed {t.seed}"
     )

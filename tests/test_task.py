@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from synth.exceptions import TaskError
+from synth.model.shapes import Box, Capsule, Floor
 from synth.model.task import Task, default_task_text
 
 
@@ -46,13 +47,56 @@ def test_base_frame_conversion():
     assert not task.is_default()
 
 
-def test_box_obstacle_is_enclosed_by_its_smallest_sphere():
+def test_box_obstacle_is_a_box_and_the_older_type_key_still_reads():
     text = (
         default_task_text()
         + '\n[[obstacles]]\ntype = "box"\ncenter = [3, 3, 3]\nsize = [0.2, 0.4, 0.4]\n'
+        + '\n[[obstacles]]\nshape = "capsule"\ncenter = [3, -3, 1]\nradius = 0.1\nlength = 0.5\n'
     )
-    box = Task.from_toml(text).obstacles[-1]
-    assert box.center == (3, 3, 3) and box.radius == pytest.approx(0.3)
+    box, capsule = Task.from_toml(text).obstacles[-2:]
+    assert isinstance(box, Box) and box.size == (0.2, 0.4, 0.4)
+    # exact: a point 0.15 m from the centre along x is outside the box (half edge 0.1 m)
+    # though inside the enclosing sphere (radius 0.3 m)
+    assert box.distance([3.15, 3, 3])[0] == pytest.approx(0.05)
+    assert isinstance(capsule, Capsule) and capsule.distance([3, -3, 1.5])[0] == pytest.approx(0.15)
+
+
+@pytest.mark.parametrize(
+    ("entry", "field", "problem"),
+    [
+        ('shape = "cone"\ncenter = [3, 3, 3]', "obstacles[2].shape", "valid: sphere, box"),
+        ('shape = "box"\ncenter = [3, 3, 3]', "obstacles[2].size", "required for a box"),
+        ('shape = "cylinder"\ncenter = [3, 3, 3]\nradius = 0.1', "obstacles[2].length", "required"),
+        (
+            'shape = "sphere"\ncenter = [3, 3, 3]\nradius = 0.1\nlength = 1',
+            "obstacles[2].length",
+            "not a field",
+        ),
+        (
+            'type = "box"\nshape = "box"\ncenter = [3, 3, 3]\nsize = [1, 1, 1]',
+            "obstacles[2].type",
+            "only shape",
+        ),
+        (
+            'shape = "box"\ncenter = [1.5, 1.5, 2.3]\nsize = [1, 1, 1]',
+            "start.position",
+            "inside obstacles[2]",
+        ),
+    ],
+)
+def test_obstacle_shape_errors_name_the_field(entry, field, problem):
+    with pytest.raises(TaskError) as e:
+        Task.from_toml(default_task_text() + f"\n[[obstacles]]\n{entry}\n")
+    assert e.value.field == field and problem in str(e.value)
+
+
+def test_floor_is_off_unless_the_task_has_one_and_targets_must_be_above_it():
+    assert Task.default().floor is None
+    task = Task.from_toml(default_task_text() + "\n[floor]\nheight = -0.25\n")
+    assert task.floor == Floor(-0.25)
+    with pytest.raises(TaskError) as e:
+        Task.from_toml(default_task_text() + "\n[floor]\nheight = 0.7\n")  # goal z = 0.6
+    assert e.value.field == "goal.position" and "below the floor" in str(e.value)
 
 
 @pytest.mark.parametrize(

@@ -71,7 +71,7 @@ def verdict_terms(
     energy = float(np.abs(0.5 * (tau[1:] + tau[:-1]) * dq).sum())
     tcp = tcp_positions(robot, Q)
     clearance = None
-    if task.obstacles:
+    if task.obstacles or task.floor is not None:
         distances, _ = collision_model(robot, task).clearances_along(Q)
         clearance = float(distances[:, 0].min())
     return {

@@ -28,7 +28,7 @@ from synth.exceptions import VerificationError
 from synth.funnel.stage import Candidate, Context, PerCandidateStage, Verdict
 from synth.model.task import Task
 from synth.physics.chain import ChainBatch, ChainSpec
-from synth.physics.collision import CollisionModel, Obstacle
+from synth.physics.collision import CollisionModel, Obstacle, base_obstacles
 from synth.physics.ik import seed_rng
 from synth.physics.path import JointPath, sample_times
 from synth.physics.robot import Robot
@@ -44,11 +44,8 @@ PlannerName = Literal["proposed", "rrt", "cascade"]
 
 
 def task_obstacles(task: Task) -> list[Obstacle]:
-    """The task's obstacles in the robot's base frame."""
-    return [
-        Obstacle(task.point_base(o.center), o.radius, o.name or f"obstacle {i + 1}")
-        for i, o in enumerate(task.obstacles)
-    ]
+    """The task's obstacles and floor in the robot's base frame."""
+    return base_obstacles(task.obstacles, task.floor, task.T_world_base)
 
 
 def collision_model(robot: Robot, task: Task) -> CollisionModel:

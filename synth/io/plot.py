@@ -13,6 +13,7 @@ import numpy as np
 from synth.exceptions import MissingExtraError, ResultsError
 from synth.io.report import PLANNER_LABELS
 from synth.io.results import SURVIVORS, read_summary, read_survivor
+from synth.model.shapes import Shape, shape_from_dict
 
 
 def _pyplot() -> Any:
@@ -36,16 +37,19 @@ def _robot(folder: Path, name: str, summary: dict[str, Any]) -> Any:
     return Robot(urdf, parse_composition(name, library))
 
 
-def _sphere(ax: Any, center: list[float], radius: float) -> None:
+def _solid(ax: Any, shape: Shape) -> None:
+    """An obstacle's surface: along each direction u of a sphere grid, the point where the ray
+    from the centre leaves the solid (bisection on its distance; the solids are convex)."""
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
-    ax.plot_surface(
-        center[0] + radius * np.cos(u) * np.sin(v),
-        center[1] + radius * np.sin(u) * np.sin(v),
-        center[2] + radius * np.cos(v),
-        color="grey",
-        alpha=0.35,
-        linewidth=0,
-    )
+    d = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], axis=-1).reshape(-1, 3)
+    low, high = np.zeros(len(d)), np.full(len(d), shape.bounding_radius)
+    for _ in range(40):
+        middle = (low + high) / 2
+        inside = shape.local_distance(middle[:, None] * d) < 0.0
+        low, high = np.where(inside, middle, low), np.where(inside, high, middle)
+    surface = (high[:, None] * d) @ shape.rotation.T + np.asarray(shape.center)
+    x, y, z = (surface[:, k].reshape(u.shape) for k in range(3))
+    ax.plot_surface(x, y, z, color="grey", alpha=0.35, linewidth=0)
 
 
 def _draw_robot(ax: Any, robot: Any, q: np.ndarray, T: np.ndarray, alpha: float) -> None:
@@ -68,7 +72,8 @@ def _equal_axes(
     for q in Q[:: max(1, len(Q) // 5)]:
         points.append(robot.segments(q).reshape(-1, 3) @ T[:3, :3].T + T[:3, 3])
     for obstacle in task["obstacles"]:
-        c, r = np.asarray(obstacle["center"]), obstacle["radius"]
+        shape = shape_from_dict(obstacle)
+        c, r = np.asarray(shape.center), shape.bounding_radius
         points.append(np.stack([c - r, c + r]))
     cloud = np.vstack(points)
     middle = (cloud.max(axis=0) + cloud.min(axis=0)) / 2
@@ -120,7 +125,7 @@ def plot_paths(folder: Path | str, name: str, output: Path | str) -> None:
         for k in np.linspace(0, len(Q) - 1, 5).astype(int):
             _draw_robot(ax, robot, Q[k], T, alpha=0.25 + 0.75 * k / max(1, len(Q) - 1))
         for obstacle in task["obstacles"]:
-            _sphere(ax, obstacle["center"], obstacle["radius"])
+            _solid(ax, shape_from_dict(obstacle))
         ax.scatter(*task["start"]["position"], color="black", marker="o", s=30, label="start")
         ax.scatter(*task["goal"]["position"], color="black", marker="x", s=40, label="goal")
         ax.set_xlabel("x [m]")

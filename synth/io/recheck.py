@@ -23,7 +23,8 @@ import numpy as np
 
 from synth.exceptions import ResultsError
 from synth.io.results import SURVIVORS, read_summary
-from synth.physics.distances import point_cylinder, separation_bound
+from synth.model.shapes import Box, Cylinder, Shape, Sphere, shape_from_dict
+from synth.physics.distances import cylinder_support, point_cylinder, separation_bound
 from synth.physics.path import JointPath, sample_times
 
 RTOL = 1e-9
@@ -298,6 +299,10 @@ def _clearance(
     tcp_radius = next(r for m, _, r, _ in cylinders if m == end)
     lowest = np.inf
     for obstacle in task["obstacles"]:
+        if obstacle.get("shape", "sphere") != "sphere":
+            solid = shape_from_dict(obstacle)
+            lowest = min(lowest, _solid_clearance(solid, cylinders, tcp, tcp_radius, T_wb))
+            continue
         c = np.broadcast_to(
             (np.linalg.inv(T_wb) @ np.array([*obstacle["center"], 1.0]))[:3], tcp.shape
         )
@@ -305,6 +310,14 @@ def _clearance(
         for _, pose, radius, length in cylinders:
             d = np.minimum(d, point_cylinder(c, pose, radius, length))
         lowest = min(lowest, float(d.min()) - obstacle["radius"])
+    if task.get("floor") is not None:
+        height, up = float(task["floor"]["height"]), np.array([0.0, 0.0, 1.0])
+        world = [(T_wb @ pose, r, length) for m, pose, r, length in cylinders if m != 0]
+        z = tcp @ T_wb[:3, :3].T[:, 2] + T_wb[2, 3]
+        lowest = min(lowest, float((z - tcp_radius).min()) - height)
+        for T, r, length in world:  # the lowest point of a cylinder: -h(-e_z)
+            low = -cylinder_support(T, r, length, np.broadcast_to(-up, (len(T), 3)))
+            lowest = min(lowest, float(low.min()) - height)
     for i, (m_a, T_a, r_a, l_a) in enumerate(cylinders):
         if end - m_a >= 2:
             lowest = min(lowest, float((point_cylinder(tcp, T_a, r_a, l_a) - tcp_radius).min()))
@@ -314,6 +327,61 @@ def _clearance(
                     lowest, float(_cylinders_bound(T_a, (r_a, l_a), T_b, (r_b, l_b)).min())
                 )
     return lowest
+
+
+def _solid_clearance(
+    shape: Shape,
+    cylinders: Sequence[tuple[int, np.ndarray, float, float]],
+    tcp: np.ndarray,
+    tcp_radius: float,
+    T_wb: np.ndarray,
+) -> float:
+    """The smallest clearance [m] of the TCP sphere (exact) and the cylinders (lower bounds)
+    to a box, cylinder or capsule obstacle, in the world frame.
+
+    A cylinder's bound is the larger of its centre's distance to the solid less its
+    circumradius (the centre's ball holds it) and, where that is not positive, the
+    separating-axis bound ``-h_solid(-n) - h_cylinder(n)`` along the direction n between the
+    closest points Coal finds (closed form: it holds whatever Coal returns)."""
+    tcp_w = tcp @ T_wb[:3, :3].T + T_wb[:3, 3]
+    lowest = float((shape.distance(tcp_w) - tcp_radius).min())
+    for _, pose, radius, length in cylinders:
+        T = T_wb @ pose
+        bound = shape.distance(T[:, :3, 3]) - np.hypot(radius, length / 2)
+        close = np.flatnonzero(bound <= 0.0)
+        if len(close):
+            n = _coal_directions(shape, T[close], radius, length)
+            sep = -shape.support(-n) - cylinder_support(T[close], radius, length, n)
+            bound[close] = np.maximum(bound[close], sep)
+        lowest = min(lowest, float(bound.min()))
+    return lowest
+
+
+def _coal_directions(shape: Shape, T: np.ndarray, radius: float, length: float) -> np.ndarray:
+    """Unit directions (M, 3) from cylinders with poses T (M, 4, 4) towards a solid, from the
+    closest points Coal finds (Coal only proposes them)."""
+    import coal
+
+    if isinstance(shape, Box):
+        other = coal.Box(*shape.size)
+    elif isinstance(shape, Sphere):
+        other = coal.Sphere(shape.radius)
+    elif isinstance(shape, Cylinder):
+        other = coal.Cylinder(shape.radius, shape.length)
+    else:
+        other = coal.Capsule(shape.radius, shape.length)
+    placement = coal.Transform3s(shape.rotation, np.asarray(shape.center, dtype=float))
+    request, cylinder = coal.DistanceRequest(), coal.Cylinder(radius, length)
+    n = np.zeros((len(T), 3))
+    for k in range(len(T)):
+        result = coal.DistanceResult()
+        pose = coal.Transform3s(T[k, :3, :3], T[k, :3, 3])
+        coal.distance(cylinder, pose, other, placement, request, result)
+        w = result.getNearestPoint2() - result.getNearestPoint1()
+        if result.min_distance < 0:
+            w = -w  # penetrating: the witness points cross
+        n[k] = w / max(float(np.linalg.norm(w)), 1e-300)
+    return n
 
 
 def _cylinders_bound(

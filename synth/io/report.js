@@ -113,7 +113,22 @@
     for (let j = 0; j < sides; j++) idx.push(2 * j, 2 * j + 2, 2 * j + 1, 2 * j + 1, 2 * j + 2, 2 * j + 3);
     return mesh(p, n, idx);
   }
-  const SPHERE = sphereMesh(14, 20), CYLINDER = cylinderMesh(20);
+  function boxMesh() { // the cube [-0.5, 0.5]^3, a normal per face
+    const p = [], n = [], idx = [];
+    for (let axis = 0; axis < 3; axis++)
+      for (const sign of [-1, 1]) {
+        const u = (axis + 1) % 3, v = (axis + 2) % 3, base = p.length / 3;
+        for (const [a, b] of [[-1, -1], [1, -1], [1, 1], [-1, 1]]) {
+          const q = [0, 0, 0]; q[axis] = sign / 2; q[u] = a / 2; q[v] = b / 2;
+          const m = [0, 0, 0]; m[axis] = sign;
+          p.push(...q); n.push(...m);
+        }
+        idx.push(base, base + 1, base + 2, base, base + 2, base + 3);
+      }
+    return mesh(p, n, idx);
+  }
+  const SPHERE = sphereMesh(14, 20), CYLINDER = cylinderMesh(20), BOX = boxMesh();
+  const MESHES = { sphere: SPHERE, cylinder: CYLINDER, box: BOX };
   const lineBuffer = gl.createBuffer();
 
   let viewProj = null;
@@ -244,7 +259,8 @@
     }
     // obstacles last, translucent
     gl.enable(gl.BLEND); gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA); gl.depthMask(false);
-    for (const o of w.obstacles) drawMesh(SPHERE, ball(o.center, o.radius), COLORS.obstacle);
+    for (const o of w.obstacles)
+      for (const part of o.parts) drawMesh(MESHES[part.mesh], new Float32Array(part.m), COLORS.obstacle);
     gl.depthMask(true); gl.disable(gl.BLEND);
     const pair = robot.pair[frame] >= 0 ? robot.pairs[robot.pair[frame]].join(" / ") : "";
     clock.textContent = "t = " + robot.times[frame].toFixed(3);

@@ -36,6 +36,7 @@ from synth.io.scene import (
     ranked_survivors,
     stored_paths,
 )
+from synth.model.shapes import Box, Shape, Sphere
 
 BEST = 10
 """Survivors shown in the 3D scene."""
@@ -116,12 +117,36 @@ def _round(values: Any) -> list[float]:
     return rounded
 
 
+def _parts(shape: Shape) -> list[dict[str, Any]]:
+    """An obstacle as the renderer's unit meshes, each with its model matrix (column-major):
+    a sphere; a box; a cylinder (the open tube from z = 0 to 1) and two flat spheres as its
+    caps; a capsule (the tube and two spheres)."""
+
+    def part(mesh: str, R: np.ndarray, scale: Sequence[float], at: np.ndarray) -> dict[str, Any]:
+        M = np.eye(4)
+        M[:3, :3] = R * np.asarray(scale)[None, :]
+        M[:3, 3] = at
+        return {"mesh": mesh, "m": _round(M.T)}
+
+    c, R = np.asarray(shape.center, dtype=float), shape.rotation
+    if isinstance(shape, Sphere):
+        return [part("sphere", R, [shape.radius] * 3, c)]
+    if isinstance(shape, Box):
+        return [part("box", R, shape.size, c)]
+    r, half, z = shape.radius, shape.length / 2, R[:, 2]
+    flat = 1e-3 if shape.shape == "cylinder" else r
+    return [
+        part("cylinder", R, [r, r, shape.length], c - half * z),
+        part("sphere", R, [r, r, flat], c - half * z),
+        part("sphere", R, [r, r, flat], c + half * z),
+    ]
+
+
 def _world_json(world: World) -> dict[str, Any]:
     lower, upper = world.extent()
     return {
         "obstacles": [
-            {"name": o.name, "center": _round(o.center), "radius": o.radius}
-            for o in world.obstacles
+            {"name": o.name, "shape": o.shape, "parts": _parts(o)} for o in world.obstacles
         ],
         "floor": world.floor.height if world.floor is not None else None,
         "targets": [
@@ -173,12 +198,24 @@ def _robot_json(
 # ------------------------------------------------------------------ tables and chart
 
 
+def _size(obstacle: Mapping[str, Any]) -> str:
+    """E.g. 'r = 0.3 m' for a sphere, 'box 1.2 x 0.8 x 0.05 m'."""
+    kind = obstacle.get("shape", "sphere")
+    if kind == "sphere":
+        return f"r = {obstacle['radius']:g} m"
+    if kind == "box":
+        return "box " + " x ".join(f"{v:g}" for v in obstacle["size"]) + " m"
+    return f"{kind} r = {obstacle['radius']:g} m, length {obstacle['length']:g} m"
+
+
 def _overview(summary: Mapping[str, Any]) -> str:
     task = summary["task"]
     obstacles = ", ".join(
-        f"{html.escape(o.get('name') or 'obstacle')} (r = {o['radius']:g} m)"
+        f"{html.escape(o.get('name') or 'obstacle')} ({_size(o)})"
         for o in task.get("obstacles", [])
     )
+    if task.get("floor"):
+        obstacles += f"{', ' if obstacles else ''}the floor at z = {task['floor']['height']:g} m"
     items = [
         f"library <b>{html.escape(summary['library']['name'])}</b>, "
         f"{summary['total']} compositions ({task['min_dof']} to {task['max_dof']} DOF)",

@@ -15,7 +15,7 @@ sphere at a constant distance, so it says little), from closed-form segment-segm
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal
@@ -24,6 +24,7 @@ import numpy as np
 
 from synth.exceptions import ResultsError, SynthError
 from synth.io.results import SURVIVORS, Record, read_summary
+from synth.model.shapes import Floor, Shape, shape_from_dict
 from synth.model.transforms import rpy_matrix, transform
 from synth.physics.path import JointPath
 
@@ -44,35 +45,19 @@ class Target:
 
 
 @dataclass(frozen=True)
-class Ball:
-    """A spherical obstacle: centre [m], radius [m], world frame."""
-
-    name: str
-    center: np.ndarray
-    radius: float
-
-
-@dataclass(frozen=True)
-class Floor:
-    """The plane z = height [m] of the world frame (robots must stay above it)."""
-
-    height: float
-
-
-@dataclass(frozen=True)
 class World:
     """What stands still: the task's obstacles, floor, start and goal, and the robot's base.
 
     Attributes:
         task: The task's name.
-        obstacles: Spheres.
+        obstacles: The task's shapes (:mod:`synth.model.shapes`), each with its name.
         floor: The floor, or None when the task has none.
         targets: Start and goal.
         T_world_base: 4x4 pose of the robot's base.
     """
 
     task: str
-    obstacles: tuple[Ball, ...]
+    obstacles: tuple[Shape, ...]
     floor: Floor | None
     targets: tuple[Target, ...]
     T_world_base: np.ndarray
@@ -88,7 +73,7 @@ class World:
             rotation = rpy_matrix(rpy) if rpy is not None else None
             targets.append(Target(key, np.asarray(waypoint["position"], float), rotation))
         obstacles = tuple(
-            Ball(o.get("name") or f"obstacle {i + 1}", np.asarray(o["center"], float), o["radius"])
+            replace(shape_from_dict(o), name=o.get("name") or f"obstacle {i + 1}")
             for i, o in enumerate(task.get("obstacles", []))
         )
         return cls(
@@ -103,7 +88,8 @@ class World:
         """(lower, upper) corners [m] of a box around the obstacles, targets and base."""
         points = [self.T_world_base[:3, 3]] + [t.position for t in self.targets]
         for o in self.obstacles:
-            points += [o.center - o.radius, o.center + o.radius]
+            c = np.asarray(o.center, dtype=float)
+            points += [c - o.bounding_radius, c + o.bounding_radius]
         cloud = np.array(points)
         return cloud.min(axis=0), cloud.max(axis=0)
 
@@ -182,7 +168,7 @@ class RobotScene:
     def __init__(self, folder: Path | str, name: str, *, summary: Mapping[str, Any] | None = None):
         from synth.model.assembly import assemble_urdf
         from synth.model.composition import parse_composition
-        from synth.physics.collision import CollisionModel, Obstacle
+        from synth.physics.collision import CollisionModel, base_obstacles
         from synth.physics.robot import Robot
 
         self.folder = Path(folder)
@@ -198,11 +184,7 @@ class RobotScene:
             else assemble_urdf(composition)
         )
         self.robot = Robot(self.urdf, composition)
-        T_base_world = np.linalg.inv(self.world.T_world_base)
-        obstacles = [
-            Obstacle(T_base_world[:3, :3] @ o.center + T_base_world[:3, 3], o.radius, o.name)
-            for o in self.world.obstacles
-        ]
+        obstacles = base_obstacles(self.world.obstacles, self.world.floor, self.world.T_world_base)
         self.collisions = CollisionModel(self.robot, obstacles)
         self.bodies = tuple(
             BodySpec(b.label, b.kind, b.shape, b.radius) for b in self.collisions.bodies
@@ -242,7 +224,8 @@ class RobotScene:
     def poses(self, Q: np.ndarray, times: np.ndarray, planner: str) -> Motion:
         """The robot at configurations Q (m, nq) labelled by ``times``."""
         S = np.array([self.segments(q) for q in Q]).reshape(len(Q), len(self.bodies), 2, 3)
-        which: Literal["obstacles", "all"] = "obstacles" if self.world.obstacles else "all"
+        solid = self.world.obstacles or self.world.floor is not None
+        which: Literal["obstacles", "all"] = "obstacles" if solid else "all"
         clearance, closest, pair = self.closest_pairs(Q, which)
         own = self.closest_pairs(Q, "self")[0]
         return Motion(
@@ -289,7 +272,7 @@ class RobotScene:
             return "", ""
         body, other = self.collisions.pairs[pair]
         if other >= 0:
-            return self.bodies[body].label, self.world.obstacles[other].name
+            return self.bodies[body].label, self.collisions.obstacles[other].name
         return self.bodies[body].label, self.bodies[-1 - other].label
 
 

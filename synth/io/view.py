@@ -35,6 +35,7 @@ from synth.io.scene import (
     ranked_survivors,
     stored_paths,
 )
+from synth.model.shapes import Box, Capsule, Shape, Sphere
 
 COLORS: Mapping[str, tuple[int, int, int]] = {
     "obstacle": (150, 150, 160),
@@ -56,6 +57,38 @@ def _viser() -> Any:
     except ImportError:
         raise MissingExtraError("synth view needs viser: pip install 'synth[view]'") from None
     return viser
+
+
+def _draw_obstacle(scene: Any, path: str, shape: Shape) -> list[Any]:
+    """An obstacle's solid as viser primitives (a capsule: a cylinder and two spheres)."""
+    style: dict[str, Any] = {"color": COLORS["obstacle"], "opacity": 0.55}
+    centre, R = np.asarray(shape.center, dtype=float), shape.rotation
+    if isinstance(shape, Sphere):
+        return [scene.add_icosphere(path, radius=shape.radius, position=tuple(centre), **style)]
+    if isinstance(shape, Box):
+        box = scene.add_box(
+            path, dimensions=shape.size, position=tuple(centre), wxyz=_wxyz(R), **style
+        )
+        return [box]
+    handles = [
+        scene.add_cylinder(
+            path,
+            radius=shape.radius,
+            height=shape.length,
+            position=tuple(centre),
+            wxyz=_wxyz(R),
+            **style,
+        )
+    ]
+    if isinstance(shape, Capsule):
+        for j, sign in enumerate((-1.0, 1.0)):
+            end = centre + sign * shape.length / 2 * R[:, 2]
+            handles.append(
+                scene.add_icosphere(
+                    f"{path}/end{j}", radius=shape.radius, position=tuple(end), **style
+                )
+            )
+    return handles
 
 
 def _wxyz(R: np.ndarray) -> tuple[float, float, float, float]:
@@ -152,17 +185,14 @@ class Viewer:
         else:  # a reference grid in the xy plane of the world, not a floor
             scene.add_grid("/world/grid", width=size, height=size, cell_size=0.25, section_size=1.0)
         self._obstacles = [
-            scene.add_icosphere(
-                f"/world/obstacles/{i}",
-                radius=o.radius,
-                color=COLORS["obstacle"],
-                opacity=0.55,
-                position=tuple(o.center),
-            )
-            for i, o in enumerate(world.obstacles)
+            _draw_obstacle(scene, f"/world/obstacles/{i}", o) for i, o in enumerate(world.obstacles)
         ]
         for i, o in enumerate(world.obstacles):
-            scene.add_label(f"/world/obstacles/{i}/label", o.name, position=(0.0, 0.0, o.radius))
+            scene.add_label(
+                f"/world/obstacles/{i}/label",
+                o.name,
+                position=(o.center[0], o.center[1], o.center[2] + o.bounding_radius),
+            )
         for target in world.targets:
             color = COLORS[target.name]
             scene.add_icosphere(
@@ -259,8 +289,9 @@ class Viewer:
         for handle in getattr(self, "_overlays", []):
             handle.remove()
         self._overlays: list[Any] = []
-        for ball in self._obstacles:
-            ball.color = COLORS["obstacle"]
+        for handles in self._obstacles:
+            for handle in handles:
+                handle.color = COLORS["obstacle"]
 
     def _draw_traces(self) -> None:
         for motion in self._motions.values():
@@ -350,8 +381,9 @@ class Viewer:
                         wxyz=wxyz,
                     )
                 )
-        if found.obstacle is not None:
-            self._obstacles[found.obstacle].color = COLORS["hit"]
+        if found.obstacle is not None and found.obstacle < len(self._obstacles):  # not the floor
+            for handle in self._obstacles[found.obstacle]:
+                handle.color = COLORS["hit"]
         d, closest, pair = scene.closest_pairs(found.q[None])
         self._draw_clearance(scene, closest[0], float(d[0]), int(pair[0]))
         at_fault = ", ".join(scene.bodies[i].label for i in found.highlight) or "none"

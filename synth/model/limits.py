@@ -79,6 +79,8 @@ TASK_BOUNDS: dict[str, Bound] = {
     "obstacles[].radius": Bound(0.0, 100.0, "m"),
     "obstacles[].size[]": Bound(0.0, 200.0, "m"),
     "obstacles[].rpy[]": Bound(-2 * math.pi, 2 * math.pi, "rad"),
+    "obstacles[].length": Bound(0.0, 200.0, "m"),
+    "floor.height": Bound(-MAX_COORDINATE, MAX_COORDINATE, "m"),
     "path.dt": Bound(1e-4, 0.1),
     "dof.min": Bound(1, MAX_DOF),
     "dof.max": Bound(1, MAX_DOF),
@@ -147,14 +149,14 @@ def check_task(task: Task) -> None:
                 f"{label}.position",
                 f"is at the base position ({distance:.3g} m from it); no TCP can be there",
             )
-    for i, sphere in enumerate(task.obstacles):
-        distance = math.dist(sphere.center, task.base_position)
-        if distance < sphere.radius:
+    for i, solid in enumerate(task.obstacles):
+        depth = -float(solid.distance(task.base_position)[0])
+        if depth > 0.0:
             raise TaskError(
                 source,
                 f"obstacles[{i}]",
-                f"contains the base (centre {distance:.3f} m from it, radius "
-                f"{sphere.radius:g} m); every composition would collide",
+                f"contains the base ({solid.describe()}; the base is {depth:.3f} m inside); "
+                "every composition would collide",
             )
     samples = task.steps * task.planner.check_factor
     if samples > MAX_SAMPLES:

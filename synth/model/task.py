@@ -22,6 +22,7 @@ from synth.exceptions import TaskError
 from synth.model.costs import DEFAULT_OBJECTIVE, Objective, parse_objective
 from synth.model.files import MAX_TASK_BYTES, read_utf8
 from synth.model.limits import MAX_NAME, MAX_OBSTACLES, check_task, task_bound
+from synth.model.shapes import SHAPES, Box, Capsule, Cylinder, Floor, Shape, Sphere
 from synth.model.targets import IKSettings, Target
 from synth.model.transforms import rpy_matrix, transform
 
@@ -45,15 +46,6 @@ class Waypoint:
     rpy: tuple[float, float, float] | None = None
     tolerance: float = 1e-4
     orientation_tolerance: float = 1e-3
-
-
-@dataclass(frozen=True)
-class Sphere:
-    """A spherical obstacle in the world frame (centre [m], radius [m])."""
-
-    center: tuple[float, float, float]
-    radius: float
-    name: str = ""
 
 
 @dataclass(frozen=True)
@@ -106,7 +98,9 @@ class Task:
         moment: Moment the payload exerts on the TCP [N m], world frame.
         module_gravity: Add the modules' own weight (their URDF masses) to the torque test.
         gravity: Gravity [m/s^2], world frame (used with ``module_gravity``).
-        obstacles: Spheres (boxes are enclosed by their smallest sphere on load).
+        obstacles: Spheres, boxes, cylinders and capsules (:mod:`synth.model.shapes`), exact.
+        floor: The floor (``[floor]``): no body but the base may go below its height; None
+            when the task has no ``[floor]`` table.
         dt: Normalised time step of the paths (t in [0, 1]).
         min_dof: Smallest DOF of the compositions.
         max_dof: Largest DOF of the compositions.
@@ -126,7 +120,7 @@ class Task:
     moment: tuple[float, float, float]
     module_gravity: bool
     gravity: tuple[float, float, float]
-    obstacles: tuple[Sphere, ...]
+    obstacles: tuple[Shape, ...]
     dt: float
     min_dof: int
     max_dof: int
@@ -135,6 +129,7 @@ class Task:
     seed: int
     source: str = field(default="<task>", compare=False)
     objective: Objective = DEFAULT_OBJECTIVE
+    floor: Floor | None = None
 
     # ---------------------------------------------------------------- frames
 
@@ -254,6 +249,7 @@ _TOP = {
     "ik",
     "planner",
     "objective",
+    "floor",
 }
 
 
@@ -362,31 +358,45 @@ class _Parser:
             ),
         )
 
-    def obstacle(self, data: Any, name: str) -> Sphere:
-        t = self.table(data, name, {"type", "name", "center", "radius", "size", "rpy"}, {"center"})
-        kind = t.get("type", "sphere")
+    def obstacle(self, data: Any, name: str) -> Shape:
+        """One ``[[obstacles]]`` entry: ``shape`` (or the older ``type``) picks its fields."""
+        keys = {"shape", "type", "name", "center", "radius", "size", "length", "rpy"}
+        t = self.table(data, name, keys, {"center"})
+        key = "type" if "type" in t else "shape"
+        if "type" in t and "shape" in t:
+            raise self.fail(f"{name}.type", "is the older spelling of shape; give only shape")
+        kind = t.get(key, "sphere")
+        if not isinstance(kind, str) or kind not in SHAPES:
+            valid = ", ".join(SHAPES)
+            raise self.fail(
+                f"{name}.{key}", f"unknown obstacle shape {_short(kind)}; valid: {valid}"
+            )
+        fields = _SHAPE_FIELDS[kind]
+        for k in ("radius", "size", "length", "rpy"):
+            if k in t and k not in fields:
+                problem = f"is not a field of a {kind}; it has {_fields(kind)}"
+                raise self.fail(f"{name}.{k}", problem)
+        for k in fields - {"rpy"}:
+            if k not in t:
+                raise self.fail(f"{name}.{k}", f"is required for a {kind} ({_fields(kind)})")
         label = self.string(t.get("name", ""), f"{name}.name")
         center = self.vector(t["center"], f"{name}.center")
+        rpy = self.vector(t.get("rpy", [0.0, 0.0, 0.0]), f"{name}.rpy")
         if kind == "sphere":
-            for key in ("size", "rpy"):
-                if key in t:
-                    raise self.fail(f"{name}.{key}", "is for boxes; a sphere has center and radius")
-            if "radius" not in t:
-                raise self.fail(f"{name}.radius", "is required for a sphere")
             return Sphere(center, self.number(t["radius"], f"{name}.radius", minimum=0.0), label)
         if kind == "box":
-            if "radius" in t:
-                raise self.fail(f"{name}.radius", "is for spheres; a box has center, size, rpy")
-            if "size" not in t:
-                raise self.fail(f"{name}.size", "is required for a box (full edge lengths [m])")
             size = self.vector(t["size"], f"{name}.size")
             if min(size) <= 0:
                 raise self.fail(f"{name}.size", f"edge lengths must be > 0, got {list(size)}")
-            if "rpy" in t:
-                self.vector(t["rpy"], f"{name}.rpy")
-            # The smallest sphere around a box: its centre and half its diagonal (any rpy).
-            return Sphere(center, 0.5 * math.sqrt(sum(s * s for s in size)), label)
-        raise self.fail(f"{name}.type", f"unknown obstacle type {kind!r}; valid: sphere, box")
+            return Box(center, size, rpy, label)
+        radius = self.number(t["radius"], f"{name}.radius", positive=True)
+        length = self.number(t["length"], f"{name}.length", positive=True)
+        solid = Cylinder if kind == "cylinder" else Capsule
+        return solid(center, radius, length, rpy, label)
+
+    def floor(self, data: Any) -> Floor:
+        t = self.table(data, "floor", {"height"})
+        return Floor(self.number(t.get("height", 0.0), "floor.height"))
 
     def task(self, data: Mapping[str, Any]) -> Task:
         top = self.table(data, "", _TOP, {"start", "goal"})
@@ -453,16 +463,22 @@ class _Parser:
                 "obstacles", f"holds {len(obstacles_data)} obstacles; at most {MAX_OBSTACLES}"
             )
         obstacles = tuple(self.obstacle(o, f"obstacles[{i}]") for i, o in enumerate(obstacles_data))
-        for i, sphere in enumerate(obstacles):
-            for label, wp in (("start", start), ("goal", goal)):
-                gap = math.dist(wp.position, sphere.center)
-                if gap < sphere.radius:
+        floor = self.floor(top["floor"]) if "floor" in top else None
+        for label, wp in (("start", start), ("goal", goal)):
+            for i, solid in enumerate(obstacles):
+                gap = float(solid.distance(wp.position)[0])
+                if gap < 0.0:
                     raise self.fail(
                         f"{label}.position",
-                        f"lies inside obstacles[{i}] (centre "
-                        f"{list(sphere.center)}, radius {sphere.radius:g} m, distance "
-                        f"{gap:.3f} m); move it or the obstacle",
+                        f"lies inside obstacles[{i}] ({solid.describe()}; {-gap:.3f} m "
+                        "deep); move it or the obstacle",
                     )
+            if floor is not None and wp.position[2] < floor.height:
+                raise self.fail(
+                    f"{label}.position",
+                    f"lies below the floor (z = {wp.position[2]:g} m < floor.height = "
+                    f"{floor.height:g} m)",
+                )
 
         path = self.table(top.get("path", {}), "path", {"dt"})
         dt = self.number(path.get("dt", 0.004), "path.dt", positive=True)
@@ -563,7 +579,22 @@ class _Parser:
                 if "objective" in top
                 else DEFAULT_OBJECTIVE
             ),
+            floor=floor,
         )
+
+
+_SHAPE_FIELDS: dict[str, set[str]] = {
+    "sphere": {"radius"},
+    "box": {"size", "rpy"},
+    "cylinder": {"radius", "length", "rpy"},
+    "capsule": {"radius", "length", "rpy"},
+}
+
+
+def _fields(kind: str) -> str:
+    """E.g. 'center, size, rpy' for a box."""
+    order = ("radius", "size", "length", "rpy")
+    return ", ".join(["center", *(k for k in order if k in _SHAPE_FIELDS[kind])])
 
 
 def _short(value: Any) -> str:

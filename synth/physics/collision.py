@@ -4,7 +4,9 @@ Bodies, in chain order: every module's own URDF collision cylinder, exactly as t
 composition's URDF has it (Coal ``Cylinder``: same radius, length and pose as the
 ``<collision>`` element, on the same link), and, last, the paper's end effector: a sphere of
 the end-effector module's radius at the TCP (the payload). The union covers every collision
-shape of the exported URDF. Obstacles are spheres. Pairs: every body with every obstacle, and
+shape of the exported URDF. Obstacles are the task's spheres, boxes, cylinders and capsules as
+the Coal shapes of the same name and size, and its floor as a Coal ``Halfspace``. Pairs: every
+body with every obstacle (but the base's bodies with the floor: the base stands on it), and
 every two bodies whose modules are at least two apart in the chain (self collision;
 neighbouring modules overlap at their connector, so they are not paired). Values [m]: for
 a body-obstacle pair Coal's signed distance (negative: penetration depth); for a self pair a
@@ -15,7 +17,11 @@ cylinder or the TCP sphere) is an ``end_effector`` collision, a joint module's a
 one, the base's or a link's a ``link`` one; two bodies, ``self``.
 
 Coal's distance between a sphere and a cylinder is closed form (measured equal to the
-point-to-solid-cylinder formula to 2e-15 m), so body-obstacle decisions are exact. Between
+point-to-solid-cylinder formula to 2e-15 m outside the cylinder), and so are the TCP sphere's
+distances to every obstacle shape and every body's to the floor: those decisions are exact.
+A cylinder against a box, a cylinder or a capsule obstacle runs GJK (in 5,000 random pairs
+of each, Coal exceeded the separating-axis bound along its own witness direction by at most
+0.29 mm), so those pairs carry :data:`SELF_MARGIN` as self pairs do. Between
 two cylinders it runs GJK, about ten times a capsule pair's cost, and can overestimate: in
 two seeded runs of about 40,000 random pairs each, Coal's distance exceeded the
 separating-axis lower bound along its own witness direction by at most 0.92 mm (median
@@ -37,8 +43,9 @@ pass, or until a sample is in contact.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
 
@@ -47,6 +54,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from synth.model.shapes import Box, Cylinder, Floor, Shape, Sphere
 from synth.physics.certify import certify
 from synth.physics.path import JointPath, sample_times
 from synth.physics.robot import Robot
@@ -63,13 +71,74 @@ REFINE = 0.02
 """[m] Self pairs whose enclosing capsules are closer than this get the cylinders' distance."""
 
 
+GJK_SHAPES = frozenset({"box", "cylinder", "capsule"})
+"""Obstacle shapes whose distance to a cylinder Coal computes by GJK (see the module docstring)."""
+
+
 @dataclass(frozen=True)
 class Obstacle:
-    """A sphere in the robot's base frame (centre [m], radius [m])."""
+    """An obstacle in the robot's base frame.
+
+    Attributes:
+        center: Origin of the obstacle's frame [m]: a shape's centre; for the floor, the point
+            of its plane under the base.
+        radius: A sphere's radius [m]; for another shape, the radius of the smallest ball about
+            its centre that holds it (inf for the floor).
+        name: Its name in reasons.
+        solid: The task's shape (its dimensions; its world pose is not used here) or the
+            floor; None: a sphere of ``radius``.
+        rotation: R_base_obstacle (3, 3): the shape's axes (the floor's z is its normal).
+    """
 
     center: np.ndarray
     radius: float
     name: str
+    solid: Shape | Floor | None = None
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+
+    @property
+    def kind(self) -> str:
+        """``sphere``, ``box``, ``cylinder``, ``capsule`` or ``floor``."""
+        if isinstance(self.solid, Floor):
+            return "floor"
+        return "sphere" if self.solid is None else self.solid.shape
+
+    def distance(self, p: npt.ArrayLike) -> np.ndarray:
+        """Signed distance [m] from points p (M, 3), base frame, to the obstacle (M,)."""
+        local = (np.atleast_2d(np.asarray(p, dtype=float)) - self.center) @ self.rotation
+        if self.solid is None:
+            return np.linalg.norm(local, axis=1) - self.radius
+        return self.solid.local_distance(local)
+
+    def geometry(self) -> coal.CollisionGeometry:
+        """The Coal shape, in the obstacle's frame."""
+        solid = self.solid
+        if isinstance(solid, Floor):
+            return coal.Halfspace(np.array([0.0, 0.0, 1.0]), 0.0)  # the solid below z = 0
+        if solid is None or isinstance(solid, Sphere):
+            return coal.Sphere(self.radius)
+        if isinstance(solid, Box):
+            return coal.Box(*solid.size)
+        if isinstance(solid, Cylinder):
+            return coal.Cylinder(solid.radius, solid.length)
+        return coal.Capsule(solid.radius, solid.length)
+
+
+def base_obstacles(
+    shapes: Sequence[Shape], floor: Floor | None, T_world_base: np.ndarray
+) -> list[Obstacle]:
+    """A task's obstacles and floor (world frame) in the robot's base frame."""
+    R, t = T_world_base[:3, :3], T_world_base[:3, 3]
+    obstacles = []
+    for i, solid in enumerate(shapes):
+        center = R.T @ (np.asarray(solid.center, dtype=float) - t)
+        rotation = R.T @ solid.rotation
+        name = solid.name or f"obstacle {i + 1}"
+        obstacles.append(Obstacle(center, solid.bounding_radius, name, solid, rotation))
+    if floor is not None:
+        under = np.array([t[0], t[1], floor.height])
+        obstacles.append(Obstacle(R.T @ (under - t), math.inf, "the floor", floor, R.T))
+    return obstacles
 
 
 @dataclass(frozen=True)
@@ -161,7 +230,13 @@ class CollisionModel:
         self.bodies = tuple(bodies)
         n = len(bodies)
         module = [b.module for b in bodies]
-        obstacle_pairs = [(b, j) for b in range(n) for j in range(len(self.obstacles))]
+        floors = [o.kind == "floor" for o in self.obstacles]
+        obstacle_pairs = [
+            (b, j)
+            for b in range(n)
+            for j in range(len(self.obstacles))
+            if not (floors[j] and module[b] == 0)  # the base stands on the floor
+        ]
         self_pairs = [
             (a, b) for a in range(n) for b in range(a + 1, n) if module[b] - module[a] >= 2
         ]
@@ -170,7 +245,9 @@ class CollisionModel:
         self._self_margin = np.array(
             [SELF_MARGIN if cylinders[a] and cylinders[b] else 0.0 for a, b in self_pairs]
         )
-        self.margins = np.concatenate([np.zeros(len(obstacle_pairs)), self._self_margin])
+        gjk = [cylinders[b] and self.obstacles[j].kind in GJK_SHAPES for b, j in obstacle_pairs]
+        self._obstacle_margin = np.where(gjk, SELF_MARGIN, 0.0)
+        self.margins = np.concatenate([self._obstacle_margin, self._self_margin])
         """Per pair of :attr:`pairs` [m]: what a certified interval keeps beyond its sweep,
         so that the true distance between samples stays above Coal's GJK error."""
 
@@ -183,8 +260,8 @@ class CollisionModel:
                     f"obstacle{j}",
                     0,
                     0,
-                    pin.SE3(np.eye(3), np.asarray(obstacle.center, dtype=float)),
-                    coal.Sphere(obstacle.radius),
+                    pin.SE3(obstacle.rotation, np.asarray(obstacle.center, dtype=float)),
+                    obstacle.geometry(),
                 )
             )
         for b, j in obstacle_pairs:
@@ -502,7 +579,8 @@ class CollisionModel:
             axis=1,
         )
         # The closest pairs of both ends clear the largest margin: the interval is free.
-        free = D - np.array([0.0, SELF_MARGIN])  # the largest margin of each kind
+        largest = float(self._obstacle_margin.max(initial=0.0))
+        free = D - np.array([largest, SELF_MARGIN])  # the largest margin of each kind
         cleared = np.all(free[:span] >= worst, axis=1) & np.all(free[1 : span + 1] >= worst, axis=1)
         full: dict[int, np.ndarray] = {}  # every pair's distance at a sample, when needed
         for k in (int(i) for i in np.flatnonzero(~cleared)):

@@ -7,6 +7,11 @@ the task's extension, and try the two intersection points, the one closer to the
 (eq. 6). IK maps the point to joint space; the path to it must be free, and the planner goes
 on from there towards the goal, segment by segment. Any other collision type rejects the
 composition, as in the paper.
+
+Obstacles other than spheres (:func:`avoiding_points`): the same bisector through the shape's
+centre, with each point where the line leaves the shape extended by the same margin (the
+distance to the shape, exact, equals the margin there; found by bisection along the line);
+the floor gets one point, the collision point lifted to the margin above the floor.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ import numpy as np
 
 from synth.model.targets import Target
 from synth.model.task import Task
-from synth.physics.collision import CollisionModel
+from synth.physics.collision import CollisionModel, Obstacle
 from synth.physics.ik import draw_seeds, solve
 from synth.physics.path import JointPath
 from synth.physics.robot import Robot
@@ -61,6 +66,32 @@ def intermediate_points(
         d = np.cross(u1, helper)
     d = d / np.linalg.norm(d)
     points = [center + radius * d, center - radius * d]
+    return sorted(points, key=lambda p: float(np.linalg.norm(p_goal - p)))
+
+
+def avoiding_points(
+    obstacle: Obstacle, p_collision: np.ndarray, p_goal: np.ndarray, margin: float
+) -> list[np.ndarray]:
+    """The intermediate points around an obstacle at ``margin`` [m] from it (base frame),
+    the one closer to the goal first: Fig. 2 for a sphere (its radius extended by the
+    margin), the bisector's exits of the shape extended by the margin for a box, a cylinder
+    or a capsule, and the collision point lifted to the margin above the floor."""
+    if obstacle.kind == "sphere":
+        return intermediate_points(p_collision, p_goal, obstacle.center, obstacle.radius + margin)
+    if obstacle.kind == "floor":
+        up = obstacle.rotation[:, 2]
+        return [p_collision + (margin - float(obstacle.distance(p_collision)[0])) * up]
+    points = []
+    for p in intermediate_points(p_collision, p_goal, obstacle.center, 1.0):
+        d = p - obstacle.center  # unit; the distance along it grows from <= 0 at the centre
+        low, high = 0.0, obstacle.radius + margin  # beyond the bounding ball: >= margin
+        for _ in range(60):
+            middle = 0.5 * (low + high)
+            if obstacle.distance(obstacle.center + middle * d)[0] < margin:
+                low = middle
+            else:
+                high = middle
+        points.append(obstacle.center + high * d)
     return sorted(points, key=lambda p: float(np.linalg.norm(p_goal - p)))
 
 
@@ -138,9 +169,9 @@ def plan_avoiding(
         assert contact.obstacle is not None
         obstacle = collisions.obstacles[contact.obstacle]
         p_collision = robot.tcp_position(check.q)
-        extended = obstacle.radius + ee_radius + settings.extension
         failures = []
-        for p in intermediate_points(p_collision, goal, obstacle.center, extended):
+        margin = ee_radius + settings.extension
+        for p in avoiding_points(obstacle, p_collision, goal, margin):
             seeds = np.vstack(
                 [check.q, current, q_goal, draw_seeds(robot.lower, robot.upper, ik.seeds, rng)[1:]]
             )
@@ -161,6 +192,7 @@ def plan_avoiding(
             failures.append(why)
         else:
             return fail(
-                f"{where}; neither intermediate point around {obstacle.name} works "
+                f"{where}; {'neither' if len(failures) > 1 else 'no'} intermediate point "
+                f"around {obstacle.name} works "
                 f"({'; '.join(failures)})"
             )

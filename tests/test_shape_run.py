@@ -1,0 +1,103 @@
+"""A run with a box, a cylinder, a capsule and a floor: survivors pass the independent
+re-check, which fails them when an obstacle or the floor is moved onto their path."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+
+from synth.funnel.synthesis import synthesize
+from synth.io.recheck import recheck_path, recheck_results
+from synth.io.report_html import report_html
+from synth.io.results import read_summary
+from synth.io.scene import RobotScene
+from synth.model.library import load_library
+from synth.model.task import Task
+from tests.utils import SMALL_TASK
+
+SHAPES = """
+[[obstacles]]
+name = "table"
+shape = "box"
+center = [-0.6, 1.0, 0.2]
+size = [0.5, 0.5, 0.5]
+[[obstacles]]
+name = "post"
+shape = "cylinder"
+center = [0.9, -0.5, 0.6]
+radius = 0.08
+length = 1.2
+[[obstacles]]
+name = "bar"
+shape = "capsule"
+center = [0.6, 0.9, 1.6]
+radius = 0.05
+length = 0.8
+rpy = [0.0, 1.5708, 0.3]
+[floor]
+height = 0.0
+"""
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    task = Task.from_toml(SMALL_TASK + SHAPES, source="<shapes>")
+    out = tmp_path_factory.mktemp("shapes") / "results"
+    result = synthesize(task, load_library(), workers=1, out=out, block_size=128)
+    assert result.survivors
+    return out
+
+
+def test_survivors_pass_the_recheck_against_every_shape_and_the_floor(folder):
+    reports = recheck_results(folder)
+    assert reports and all(r.ok for r in reports), [r.describe() for r in reports if not r.ok]
+    assert all(r.min_clearance > 0 for r in reports)
+    task = read_summary(folder)["task"]
+    assert [o["shape"] for o in task["obstacles"]] == ["sphere", "box", "cylinder", "capsule"]
+    assert task["floor"] == {"height": 0.0}
+
+
+def _survivor(folder):
+    summary = read_summary(folder)
+    name = summary["survivors"][0]
+    document = json.loads((folder / "survivors" / f"{name}.json").read_text(encoding="utf-8"))
+    urdf = (folder / "survivors" / f"{name}.urdf").read_text(encoding="utf-8")
+    kinds = [load_library()[m].kind for m in name.split("-")]
+    return summary["task"], name, urdf, kinds, np.array(document["path"]["waypoints"])
+
+
+@pytest.mark.parametrize("moved", ["box", "cylinder", "capsule", "floor"])
+def test_the_recheck_fails_a_path_through_a_moved_shape(folder, moved):
+    task, name, urdf, kinds, waypoints = _survivor(folder)
+    scene = RobotScene(folder, name)
+    middle = scene.robot.tcp_position(waypoints[len(waypoints) // 2])  # base = world here
+    changed = copy.deepcopy(task)
+    if moved == "floor":
+        changed["floor"] = {"height": float(middle[2])}
+    else:
+        entry = next(o for o in changed["obstacles"] if o["shape"] == moved)
+        entry["center"] = [float(v) + (0.12 if moved == "box" else 0.0) for v in middle]
+    dt = task["dt"] / task["planner"]["check_factor"]
+    assert recheck_path(urdf, kinds, waypoints, task, dt, name, "path").ok
+    report = recheck_path(urdf, kinds, waypoints, changed, dt, name, "path")
+    assert not report.ok and "touches an obstacle" in " ".join(report.problems)
+
+
+def test_scene_and_report_draw_the_shapes(folder):
+    _, name, _, _, waypoints = _survivor(folder)
+    scene = RobotScene(folder, name)
+    assert [o.kind for o in scene.collisions.obstacles] == [
+        "sphere",
+        "box",
+        "cylinder",
+        "capsule",
+        "floor",
+    ]
+    d, _, pair = scene.closest_pairs(waypoints)
+    assert np.all(d > 0) and np.all(pair >= 0)
+    text = report_html(folder)
+    assert '"mesh": "box"' in text or '"mesh":"box"' in text
+    assert "the floor at z = 0 m" in text
