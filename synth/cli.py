@@ -201,20 +201,28 @@ def task(
         Path | None,
         typer.Option(
             "--write",
-            help="Write the built-in task's TOML here, to start a task of your own.",
+            help="Write a built-in task's TOML here (--name), to start a task of your own.",
             show_default=False,
         ),
     ] = None,
+    name: Annotated[
+        str, typer.Option("--name", help="The built-in task to show or write (see --list).")
+    ] = "paper",
+    list_tasks: Annotated[bool, typer.Option("--list", help="List the built-in tasks.")] = False,
 ) -> None:
-    """Check and show a task file, or write the built-in one out."""
+    """Check and show a task file, or list the built-in tasks, or write one out."""
     from synth.io.folder import write_file
-    from synth.model.task import Task, default_task_text
+    from synth.model.task import BUILT_IN_TASKS, Task, built_in_task_text
 
-    if write is not None:
-        write_file(write, default_task_text())
-        typer.echo(f"wrote {write}")
+    if list_tasks:
+        for key, about in BUILT_IN_TASKS.items():
+            typer.echo(f"{key:12s} {about}")
         return
-    t = Task.load(file) if file else Task.default()
+    if write is not None:
+        write_file(write, built_in_task_text(name))
+        typer.echo(f"wrote {write} (built-in task {name!r})")
+        return
+    t = Task.load(file) if file else Task.built_in(name)
     typer.echo(f"task {t.name!r} ({t.source})")
     typer.echo(f"  base {list(t.base_position)} rpy {list(t.base_rpy)}")
     typer.echo(f"  start {list(t.start.position)}  goal {list(t.goal.position)}")
@@ -240,6 +248,14 @@ def run(
         ),
     ] = None,
     library: LibraryOption = None,
+    builtin: Annotated[
+        str | None,
+        typer.Option(
+            "--task",
+            help="A built-in task by name instead of a file (synth task --list).",
+            show_default=False,
+        ),
+    ] = None,
     workers: Annotated[
         int | None,
         typer.Option(
@@ -284,7 +300,9 @@ def run(
     from synth.io.report import table_ii
     from synth.model.task import PLANNERS, Task
 
-    t = Task.load(task_file) if task_file else Task.default()
+    if task_file is not None and builtin is not None:
+        raise TaskError("--task", "", "give a task file or --task NAME, not both")
+    t = Task.load(task_file) if task_file else Task.built_in(builtin or "paper")
     if planner is not None:
         if planner not in PLANNERS:
             raise TaskError(

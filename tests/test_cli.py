@@ -107,6 +107,33 @@ def test_task_write_and_check(tmp_path):
     assert result.exit_code == 0 and "start [1.5, 1.5, 2.0]" in result.output
 
 
+def test_task_list_and_write_a_built_in_task_by_name(tmp_path):
+    from synth.model.task import Task
+
+    listed = _run("task", "--list")
+    assert listed.exit_code == 0 and "paper" in listed.output and "pick-place" in listed.output
+    path = tmp_path / "pp.toml"
+    assert _run("task", "--write", str(path), "--name", "pick-place").exit_code == 0
+    assert Task.load(path) == Task.built_in("pick-place")
+    assert Task.built_in("pick-place").floor is not None
+    wrong = _run("task", "--name", "pick")
+    assert wrong.exit_code == 1 and "valid: paper, pick-place" in wrong.output
+
+
+def test_run_a_built_in_task_by_name(tmp_path):
+    library = tmp_path / "lib"
+    small_library(library, ("B", "J1", "L3", "EE1"))
+    out = tmp_path / "results"
+    args = ("run", "--task", "pick-place", "--library", str(library), "--out", str(out))
+    result = _run(*args, "--planner", "proposed", "--workers", "1", "--quiet")
+    assert result.exit_code == 0, result.output
+    summary = read_summary(out)
+    assert summary["task"]["name"] == "pick-place" and summary["task"]["floor"] == {"height": 0.0}
+    assert "generation: kinematics" in result.output
+    both = _run("run", str(tmp_path / "x.toml"), "--task", "paper", "--out", str(out))
+    assert both.exit_code == 1 and "not both" in both.output
+
+
 def test_run_end_to_end_on_a_small_library(tmp_path):
     task = tmp_path / "task.toml"
     task.write_text(SMALL_TASK.replace("rrt_max_nodes = 150", "rrt_max_nodes = 60"))

@@ -226,12 +226,33 @@ class Task:
         """True when this task equals the built-in paper task."""
         return self == Task.default()
 
+    @classmethod
+    def built_in(cls, name: str) -> Task:
+        """A built-in task by name (:data:`BUILT_IN_TASKS`)."""
+        text = built_in_task_text(name)
+        return cls.from_toml(text, source="<built-in>" if name == "paper" else f"<built-in {name}>")
+
+
+BUILT_IN_TASKS: dict[str, str] = {
+    "paper": "the seed paper's task (Sec. IV): 50 N from P_s to P_g past two spheres",
+    "pick-place": "pick beside a table, place on the far side pointing down, over a floor",
+}
+"""The built-in tasks (``synth task --list``), each ``data/<name>_task.toml``."""
+
+
+def built_in_task_text(name: str) -> str:
+    """The TOML text of a built-in task, with comments."""
+    if name not in BUILT_IN_TASKS:
+        raise TaskError(
+            "--name", "", f"no built-in task {name!r}; valid: {', '.join(BUILT_IN_TASKS)}"
+        )
+    path = f"data/{name.replace('-', '_')}_task.toml"
+    return resources.files("synth.model").joinpath(path).read_text(encoding="utf-8")
+
 
 def default_task_text() -> str:
     """The TOML text of the built-in task, with comments."""
-    return (
-        resources.files("synth.model").joinpath("data/paper_task.toml").read_text(encoding="utf-8")
-    )
+    return built_in_task_text("paper")
 
 
 # --------------------------------------------------------------------------- validation
