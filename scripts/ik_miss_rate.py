@@ -1,5 +1,9 @@
-"""Measure the IK's misses on the paper's task: how many compositions rejected as unreachable
-(kinematics) or as overloaded (static) does a far more exhaustive search accept?
+"""Measure the IK's misses on a built-in task (the paper's by default; ``--task pick-place``
+has an oriented goal): how many compositions rejected as unreachable (kinematics) or as
+overloaded (static) does a far more exhaustive search accept?
+
+``--reason orientation`` retries only the kinematics rejections whose reason names the
+orientation (the position was screened and reached, no solution met the orientation).
 
 Takes seeded samples of the compositions each stage rejects and runs the Pinocchio solver
 (the other IK implementation) on each from many more seeds (default 256 per target, against
@@ -29,11 +33,13 @@ def main() -> None:
     parser.add_argument("--sample", type=int, default=300, help="rejected compositions to retry")
     parser.add_argument("--seeds", type=int, default=256, help="seeds per target in the retry")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--task", default="paper", help="a built-in task (synth task --list)")
+    parser.add_argument("--reason", default="", help="retry only rejections whose reason has this")
     parser.add_argument(
         "--static-sample", type=int, default=100, help="static rejections to retry (0: none)"
     )
     args = parser.parse_args()
-    task = Task.default()
+    task = Task.built_in(args.task)
     enumeration = Enumeration(load_library(), task.min_dof, task.max_dof)
     candidates = [Candidate(c) for c in enumeration]
     context = Context()
@@ -43,9 +49,12 @@ def main() -> None:
     for i in range(0, len(reached), 1024):
         verdicts += KinematicsStage().evaluate(reached[i : i + 1024], task, context)
     screen = time.perf_counter() - started
-    rejected = [v.candidate.composition for v in verdicts if not v.passed]
+    rejected = [
+        v.candidate.composition for v in verdicts if not v.passed and args.reason in v.reason
+    ]
     rng = np.random.default_rng(args.seed)
-    sample = [rejected[i] for i in sorted(rng.choice(len(rejected), args.sample, replace=False))]
+    count = min(args.sample, len(rejected))
+    sample = [rejected[i] for i in sorted(rng.choice(len(rejected), count, replace=False))]
     settings = task.ik
     misses = []
     started = time.perf_counter()
@@ -68,7 +77,9 @@ def main() -> None:
     retry = time.perf_counter() - started
     rate = len(misses) / len(sample)
     print(
-        f"screen: {len(reached)} compositions, {len(rejected)} rejected as unreachable, "
+        f"screen: {len(reached)} compositions, {len(rejected)} rejected as unreachable"
+        + (f" (reason with {args.reason!r})" if args.reason else "")
+        + ", "
         f"{screen:.1f} s ({settings.seeds} seeds per target)"
     )
     print(f"exhaustive retry: {len(sample)} of them, {args.seeds} seeds per target, {retry:.1f} s")

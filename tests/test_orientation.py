@@ -1,0 +1,35 @@
+"""Oriented goals: a composition that reaches the pick-and-place task's positions but not the
+oriented goal is rejected at kinematics with the orientation named, and passes without it."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from synth.funnel import Candidate, Context, KinematicsStage
+from synth.model.composition import parse_composition
+from synth.model.task import Task
+from synth.physics.ik import draw_seeds, solve, verify
+from synth.physics.robot import Robot
+
+NAME = "B-J1-L1-J1-L1-J1-L1-EE1"  # 4 DOF: three turns about the chain's axis and the EE's
+
+
+def test_a_composition_that_fails_only_the_orientation(library):
+    task = Task.built_in("pick-place")
+    assert task.goal.rpy is not None and task.start.rpy is None
+    candidate = Candidate(parse_composition(NAME, library))
+    (oriented,) = KinematicsStage().evaluate([candidate], task, Context())
+    assert not oriented.passed
+    assert "at the goal" in oriented.reason and "orientation" in oriented.reason
+    positions = replace(task, goal=replace(task.goal, rpy=None))
+    (free,) = KinematicsStage().evaluate([candidate], positions, Context())
+    assert free.passed and free.candidate.q_goal
+    robot = Robot.from_composition(candidate.composition)
+    for q in free.candidate.q_goal:  # on the goal's position, each misses its orientation
+        assert verify(robot, positions.target(positions.goal), q, task.ik_settings(task.goal))[0]
+        assert not verify(robot, task.target(task.goal), q, task.ik_settings(task.goal))[0]
+    # A second search, far wider (the Pinocchio solver from 128 random seeds), finds none.
+    seeds = draw_seeds(robot.lower, robot.upper, 128, np.random.default_rng(7))
+    assert not solve(robot, task.target(task.goal), task.ik_settings(task.goal), seeds=seeds)
