@@ -3,9 +3,11 @@ oriented goal is rejected at kinematics with the orientation named, and passes w
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from synth.funnel import Candidate, Context, KinematicsStage
 from synth.model.composition import parse_composition
@@ -27,9 +29,17 @@ def test_a_composition_that_fails_only_the_orientation(library):
     (free,) = KinematicsStage().evaluate([candidate], positions, Context())
     assert free.passed and free.candidate.q_goal
     robot = Robot.from_composition(candidate.composition)
+    R_goal = task.target(task.goal).rotation
+    angles = []
     for q in free.candidate.q_goal:  # on the goal's position, each misses its orientation
         assert verify(robot, positions.target(positions.goal), q, task.ik_settings(task.goal))[0]
         assert not verify(robot, task.target(task.goal), q, task.ik_settings(task.goal))[0]
+        rotvec = Rotation.from_matrix(R_goal @ robot.tcp_pose(q)[:3, :3].T).as_rotvec()
+        angles.append(float(np.linalg.norm(rotvec)))
+    # The reason's number: the smallest turn of the screen's position solutions (the kept
+    # ones among them), well beyond the tolerance.
+    off = float(re.search(r"turned ([0-9.]+) rad or more", oriented.reason).group(1))
+    assert task.goal.orientation_tolerance < off <= min(angles) + 5e-4
     # A second search, far wider (the Pinocchio solver from 128 random seeds), finds none.
     seeds = draw_seeds(robot.lower, robot.upper, 128, np.random.default_rng(7))
     assert not solve(robot, task.target(task.goal), task.ik_settings(task.goal), seeds=seeds)

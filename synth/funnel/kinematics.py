@@ -99,7 +99,8 @@ class KinematicsStage(Stage):
                     seeds[label][:, g * S : (g + 1) * S].T,
                 )
                 if not found[label]:
-                    reason = self._unverified(label, task, len(converged[label][g]), S)
+                    off = _orientation_gap(robot, task.target(waypoint), converged[label][g])
+                    reason = self._unverified(label, task, len(converged[label][g]), S, off)
                     verdicts.append(Verdict(False, reason, c))
                     break
             else:
@@ -147,11 +148,34 @@ class KinematicsStage(Stage):
         return reason
 
     @staticmethod
-    def _unverified(label: str, task: Task, converged: int, seeds: int) -> str:
-        """The reason for a target whose screened solutions all fail the check on the URDF."""
+    def _unverified(
+        label: str, task: Task, converged: int, seeds: int, off: float | None = None
+    ) -> str:
+        """The reason for a target whose screened solutions all fail the check on the URDF;
+        for an oriented target, how far the screen's position solutions are turned from it."""
         wp = task.start if label == "start" else task.goal
         check = "Pinocchio FK, limits" + (", orientation" if wp.rpy is not None else "")
-        return (
+        reason = (
             f"kinematics: no IK solution at the {label} passes the check on the URDF ({check}): "
             f"{converged} of {seeds} seeds reach it in the screen, none is confirmed"
         )
+        if off is not None:
+            reason += (
+                f"; their TCP is turned {off:.3f} rad or more from the {label}'s orientation "
+                f"(tolerance {wp.orientation_tolerance:g} rad) and no polish from them and "
+                f"the seeds meets it"
+            )
+        return reason
+
+
+def _orientation_gap(robot: Robot, target: Target, solutions: list[np.ndarray]) -> float | None:
+    """The smallest angle [rad] between the target's orientation and the TCP's at the
+    position solutions (None for a position target): ``arccos((tr(R_t R^T) - 1) / 2)``."""
+    if target.rotation is None or not solutions:
+        return None
+    angles = []
+    for q in solutions:
+        R = robot.tcp_pose(q)[:3, :3]
+        cosine = (np.trace(target.rotation @ R.T) - 1.0) / 2.0
+        angles.append(float(np.arccos(np.clip(cosine, -1.0, 1.0))))
+    return min(angles)
