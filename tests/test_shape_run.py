@@ -101,3 +101,27 @@ def test_scene_and_report_draw_the_shapes(folder):
     text = report_html(folder)
     assert '"mesh": "box"' in text or '"mesh":"box"' in text
     assert "the floor at z = 0 m" in text
+
+
+def test_survivors_pass_beside_the_table_that_its_enclosing_sphere_would_reject(folder):
+    """The goal sits 0.2 m above the table's top, inside the sphere around the table (the
+    obstacle boxes used to become): with that sphere, every survivor's last configuration
+    collides; with the box, each is certified free."""
+    from synth.model.shapes import Box, Sphere
+    from synth.physics.collision import CollisionModel, base_obstacles
+
+    summary = read_summary(folder)
+    table = next(o for o in summary["task"]["obstacles"] if o["name"] == "table")
+    box = Box(tuple(table["center"]), tuple(table["size"]), name="table")
+    sphere = Sphere(box.center, box.bounding_radius, "table's sphere")
+    goal = summary["task"]["goal"]["position"]
+    assert box.distance(goal)[0] > 0 > sphere.distance(goal)[0]
+    for name in summary["survivors"]:
+        scene = RobotScene(folder, name)
+        document = json.loads((folder / "survivors" / f"{name}.json").read_text("utf-8"))
+        q_goal = np.array(document["q_goal"])
+        exact = CollisionModel(scene.robot, base_obstacles([box], None, np.eye(4)))
+        rough = CollisionModel(scene.robot, base_obstacles([sphere], None, np.eye(4)))
+        assert exact.first_contact(q_goal) is None
+        contact = rough.first_contact(q_goal)
+        assert contact is not None and contact.other == "table's sphere"
