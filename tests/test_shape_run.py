@@ -125,3 +125,28 @@ def test_survivors_pass_beside_the_table_that_its_enclosing_sphere_would_reject(
         assert exact.first_contact(q_goal) is None
         contact = rough.first_contact(q_goal)
         assert contact is not None and contact.other == "table's sphere"
+
+
+def test_the_recheck_checks_an_oriented_goal(folder):
+    """With the goal's rpy set to the survivor's own TCP orientation there (from yourdfpy),
+    the re-check passes; turned by 0.01 rad about x, it fails on the orientation."""
+    import io
+
+    import yourdfpy
+    from scipy.spatial.transform import Rotation
+
+    task, name, urdf, kinds, waypoints = _survivor(folder)
+    robot = yourdfpy.URDF.load(io.StringIO(urdf), load_meshes=False)
+    joints = [j for j in robot.actuated_joint_names]
+    robot.update_cfg(dict(zip(joints, waypoints[-1], strict=True)))
+    R = robot.get_transform("tcp", robot.base_link)[:3, :3]  # base = world here
+    dt = task["dt"] / task["planner"]["check_factor"]
+    for turn, ok in ((0.0, True), (0.01, False)):
+        changed = copy.deepcopy(task)
+        rpy = Rotation.from_matrix(R @ Rotation.from_rotvec([turn, 0, 0]).as_matrix())
+        changed["goal"]["rpy"] = [float(v) for v in rpy.as_euler("xyz")]  # URDF rpy
+        changed["goal"]["orientation_tolerance"] = 1e-3
+        report = recheck_path(urdf, kinds, waypoints, changed, dt, name, "path")
+        assert report.ok == ok, report.problems
+        if not ok:
+            assert "turned 1.00e-02 rad from the goal's orientation" in " ".join(report.problems)

@@ -199,6 +199,14 @@ def recheck_path(
         fk_error = max(fk_error, error)
         if error > wp["tolerance"] * (1 + 1e-6):
             problems.append(f"the TCP misses the {label_wp} by {error:.2e} m")
+        if wp.get("rpy") is not None:  # the angle of R_goal R_tcp^T
+            R = (T_wb @ T)[:3, :3]
+            cosine = (np.trace(_rpy(wp["rpy"]) @ R.T) - 1.0) / 2.0
+            turn = float(np.arccos(np.clip(cosine, -1.0, 1.0)))
+            if turn > wp["orientation_tolerance"] * (1 + 1e-6):
+                problems.append(
+                    f"the TCP is turned {turn:.2e} rad from the {label_wp}'s orientation"
+                )
         # yourdfpy drops joint angles of a few 1e-9 rad, hence the 1e-6 m (not 1e-12).
         if np.abs(T - ours[k]).max() > 1e-6:
             problems.append(f"two FKs of the URDF disagree at the {label_wp}")
