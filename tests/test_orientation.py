@@ -43,3 +43,22 @@ def test_a_composition_that_fails_only_the_orientation(library):
     # A second search, far wider (the Pinocchio solver from 128 random seeds), finds none.
     seeds = draw_seeds(robot.lower, robot.upper, 128, np.random.default_rng(7))
     assert not solve(robot, task.target(task.goal), task.ik_settings(task.goal), seeds=seeds)
+
+
+def test_ts_rrt_ends_at_an_oriented_goal(library):
+    """TS-RRT grows through positions; its last configuration meets the goal's orientation."""
+    from synth.physics.collision import CollisionModel
+    from synth.planning.rrt import ts_rrt
+
+    task = replace(Task.built_in("pick-place"), obstacles=(), floor=None)
+    candidate = Candidate(parse_composition("B-J1-L3-J1-L3-J1-L1-J1-L1-J1-L3-EE1", library))
+    context = Context()
+    (kept,) = KinematicsStage().evaluate([candidate], task, context)
+    assert kept.passed
+    robot = context.robot(candidate.composition)
+    result = ts_rrt(
+        robot, CollisionModel(robot, []), task, kept.candidate.q_start[0], np.random.default_rng(0)
+    )
+    assert result.ok and result.path is not None
+    end = result.path.waypoints[-1]
+    assert verify(robot, task.target(task.goal), end, task.ik_settings(task.goal))[0]

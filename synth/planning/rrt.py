@@ -105,7 +105,8 @@ def ts_rrt(
     """
     settings = task.planner
     assert robot.composition is not None
-    goal = task.target(task.goal).position
+    target = task.target(task.goal)
+    goal = target.position
     ik = task.ik_settings(task.goal)
     radius = robot.composition.reach_length
     tree = _Tree(settings.rrt_max_nodes + 2)
@@ -129,7 +130,7 @@ def ts_rrt(
         new = tree.add(robot.tcp_position(q_new), q_new, near)
         if float(np.linalg.norm(tree.points[new] - goal)) > settings.rrt_step:
             continue
-        q_goal, _, _, ok = solve_from(robot, Target(goal), q_new, ik)
+        q_goal, _, _, ok = solve_from(robot, target, q_new, ik)  # with its orientation
         evaluations += 1
         if not ok or not _configuration_ok(robot, collisions, task, q_goal):
             continue
