@@ -9,9 +9,11 @@ from synth.exceptions import (
     ModelError,
     ModuleError,
     ResultsError,
+    SchedulerError,
     SynthError,
     TaskError,
     VerificationError,
+    WorkerError,
 )
 from synth.funnel.best import SearchReport
 from synth.funnel.synthesis import SynthesisResult, funnel_stages, synthesize
@@ -58,6 +60,7 @@ __all__ = [
     "Record",
     "ResultsError",
     "Robot",
+    "SchedulerError",
     "SearchReport",
     "Sphere",
     "StageSummary",
@@ -69,6 +72,7 @@ __all__ = [
     "Term",
     "VerificationError",
     "Waypoint",
+    "WorkerError",
     "__version__",
     "assemble_urdf",
     "count_compositions",

@@ -44,6 +44,18 @@ class CompositionError(SynthError):
     """A composition name or module sequence is not valid for a library."""
 
 
+class KitImportError(SynthError):
+    """A module set (Timor/CoBRA ``modules.json``) holds facts synth cannot represent.
+
+    Attributes:
+        problems: One line per fact, each naming the file, the module and the field.
+    """
+
+    def __init__(self, problems: list[str]):
+        self.problems = list(problems)
+        super().__init__("\n".join(self.problems))
+
+
 class TaskError(SynthError):
     """A task file or task value is invalid.
 
@@ -76,6 +88,15 @@ class MissingExtraError(SynthError):
 class MissingDependencyError(SynthError):
     """A runtime dependency cannot be imported (e.g. no wheel for this platform); the message
     names what to install."""
+
+
+class WorkerError(SynthError):
+    """A worker process died (killed, out of memory) or a cluster lost the work of a unit; the
+    finished units are kept and ``synth run --resume`` continues."""
+
+
+class SchedulerError(SynthError):
+    """A Dask scheduler cannot be reached at the address given, or has no workers."""
 
 
 class VerificationError(SynthError):

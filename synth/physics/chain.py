@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from synth.model.composition import Composition
-from synth.model.module import ModuleSpec
+from synth.model.module import JointSpec, ModuleSpec
 
 
 def _z_to_axis(axis: Sequence[float]) -> np.ndarray:
@@ -34,13 +34,40 @@ def _z_to_axis(axis: Sequence[float]) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=1024)
-def _pieces(spec: ModuleSpec) -> tuple[np.ndarray, np.ndarray]:
-    """(in -> z-aligned joint frame, joint child -> out); (I, in -> out) without a joint."""
-    if spec.joint is None:
-        return np.eye(4), spec.T_joint_out
-    Q = np.eye(4)
-    Q[:3, :3] = _z_to_axis(spec.joint.axis)
-    return spec.T_in_joint @ Q, Q.T @ spec.T_joint_out
+def _pieces(spec: ModuleSpec) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """The fixed transforms before each joint, each joint frame z-aligned (in -> joint 1,
+    joint 1 child -> joint 2, ...), and the last joint's child -> out (in -> out without
+    a joint)."""
+    heads = []
+    before = np.eye(4)  # the previous joint's z-alignment, undone on its child side
+    for joint, segment in zip(spec.joints, spec.segments, strict=False):
+        Q = np.eye(4)
+        Q[:3, :3] = _z_to_axis(joint.axis)
+        heads.append(before.T @ segment @ Q)
+        before = Q
+    return tuple(heads), before.T @ spec.segments[-1]
+
+
+_Partial = tuple[tuple[np.ndarray, ...], np.ndarray, tuple[JointSpec, ...]]
+"""A chain built up to some module: (fixed transforms so far, the transform from the last
+joint's child frame (or the base) to the module's out frame, the joints so far)."""
+
+
+def _extend(partial: _Partial, spec: ModuleSpec) -> _Partial:
+    """The partial chain with one more module."""
+    fixed, T, joints = partial
+    heads, tail = _pieces(spec)
+    for head, joint in zip(heads, spec.joints, strict=True):
+        fixed, T, joints = (*fixed, T @ head), np.eye(4), (*joints, joint)
+    return fixed, T @ tail, joints
+
+
+@functools.lru_cache(maxsize=4096)
+def _prefix(modules: tuple[ModuleSpec, ...]) -> _Partial:
+    """The partial chain of a sequence of modules (cached, so prefixes are built once)."""
+    if not modules:
+        return (), np.eye(4), ()
+    return _extend(_prefix(modules[:-1]), modules[-1])
 
 
 @dataclass(frozen=True)
@@ -62,24 +89,15 @@ class ChainSpec:
 
     @classmethod
     def from_composition(cls, composition: Composition) -> ChainSpec:
-        fixed, prismatic, lower, upper = [], [], [], []
-        T = np.eye(4)
-        for spec in composition.modules:
-            head, tail = _pieces(spec)
-            if spec.joint is None:
-                T = T @ tail
-                continue
-            fixed.append(T @ head)
-            T = tail
-            prismatic.append(spec.joint.type == "prismatic")
-            lower.append(spec.joint.lower)
-            upper.append(spec.joint.upper)
-        fixed.append(T)
+        """The chain of a composition (its prefix without the last module is cached: the
+        enumeration's neighbours share it)."""
+        *modules, last = composition.modules
+        fixed, T, joints = _extend(_prefix(tuple(modules)), last)
         return cls(
-            np.array(fixed),
-            np.array(prismatic, dtype=bool),
-            np.array(lower, dtype=float),
-            np.array(upper, dtype=float),
+            np.array((*fixed, T)),
+            np.array([j.type == "prismatic" for j in joints], dtype=bool),
+            np.array([j.lower for j in joints], dtype=float),
+            np.array([j.upper for j in joints], dtype=float),
         )
 
     @property
@@ -150,17 +168,58 @@ class ChainBatch:
         for i in range(n):
             origins[i] = p
             axes[i] = R[:, 2]
-            qi, pris = q[i], self.prismatic[i]
-            c = np.where(pris, 1.0, np.cos(qi))
-            s = np.where(pris, 0.0, np.sin(qi))
-            x = R[:, 0] * c + R[:, 1] * s
-            y = R[:, 1] * c - R[:, 0] * s
-            R[:, 0], R[:, 1] = x, y
-            p += R[:, 2] * np.where(pris, qi, 0.0)
-            Rf, pf = self.R[i + 1], self.p[i + 1]
-            p += R[:, 0] * pf[0] + R[:, 1] * pf[1] + R[:, 2] * pf[2]
-            R = R[:, 0:1] * Rf[0][None] + R[:, 1:2] * Rf[1][None] + R[:, 2:3] * Rf[2][None]
+            _, _, R, p = self._step(i, q[i], R, p)
         return p, origins, axes
+
+    @functools.cached_property
+    def _kinds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(1.0 for revolute joints, 1.0 for prismatic ones), (n, M) each."""
+        return (~self.prismatic).astype(float), self.prismatic.astype(float)
+
+    def _step(
+        self, i: int, qi: np.ndarray, R: np.ndarray, p: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """From joint i's frame (R, p; both updated in place) to its child frame, turned (or
+        slid) by qi, and on to joint i+1's frame: (R_child, p_child, R_next, p_next).
+
+        A prismatic joint turns by 0 * q and a revolute one slides by 0 * q: cos, sin and the
+        sums are then exactly those of each kind alone (bit for bit)."""
+        revolute, sliding = self._kinds
+        angle = qi * revolute[i]
+        c, s = np.cos(angle), np.sin(angle)
+        x = R[:, 0] * c
+        x += R[:, 1] * s
+        y = R[:, 1] * c
+        y -= R[:, 0] * s
+        R[:, 0], R[:, 1] = x, y
+        p += R[:, 2] * (qi * sliding[i])
+        Rf, pf = self.R[i + 1], self.p[i + 1]
+        t = R[:, 0] * pf[0]
+        t += R[:, 1] * pf[1]
+        t += R[:, 2] * pf[2]
+        turned = R[:, 0:1] * Rf[0][None]
+        turned += R[:, 1:2] * Rf[1][None]
+        turned += R[:, 2:3] * Rf[2][None]
+        return R, p, turned, p + t
+
+    def frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The child frame of every joint (the frame its next body moves with), batched.
+
+        Args:
+            q: (n, M) joint positions.
+
+        Returns:
+            R (n, 3, 3, M) rotations and p (n, 3, M) origins [m] in the base frame: joint i's
+            frame turned by (or slid along z by) q_i.
+        """
+        n, M = self.n, q.shape[1]
+        R = np.broadcast_to(self.R[0], (3, 3, M)).copy()
+        p = np.broadcast_to(self.p[0], (3, M)).copy()
+        rotations = np.empty((n, 3, 3, M))
+        origins = np.empty((n, 3, M))
+        for i in range(n):
+            rotations[i], origins[i], R, p = self._step(i, q[i], R, p)
+        return rotations, origins
 
     def jacobian(self, p_tcp: np.ndarray, origins: np.ndarray, axes: np.ndarray) -> np.ndarray:
         """Position Jacobian columns d p_tcp / d q_i, shape (n, 3, M), from :meth:`forward`."""
