@@ -202,26 +202,36 @@ def task(
         Path | None,
         typer.Option(
             "--write",
-            help="Write the built-in task's TOML here, to start a task of your own.",
+            help="Write a built-in task's TOML here (--name), to start a task of your own.",
             show_default=False,
         ),
     ] = None,
+    name: Annotated[
+        str, typer.Option("--name", help="The built-in task to show or write (see --list).")
+    ] = "paper",
+    list_tasks: Annotated[bool, typer.Option("--list", help="List the built-in tasks.")] = False,
 ) -> None:
-    """Check and show a task file, or write the built-in one out."""
+    """Check and show a task file, or list the built-in tasks, or write one out."""
     from synth.io.folder import write_file
-    from synth.model.task import Task, default_task_text
+    from synth.model.task import BUILT_IN_TASKS, Task, built_in_task_text
 
-    if write is not None:
-        write_file(write, default_task_text())
-        typer.echo(f"wrote {write}")
+    if list_tasks:
+        for key, about in BUILT_IN_TASKS.items():
+            typer.echo(f"{key:12s} {about}")
         return
-    t = Task.load(file) if file else Task.default()
+    if write is not None:
+        write_file(write, built_in_task_text(name))
+        typer.echo(f"wrote {write} (built-in task {name!r})")
+        return
+    t = Task.load(file) if file else Task.built_in(name)
     typer.echo(f"task {t.name!r} ({t.source})")
     typer.echo(f"  base {list(t.base_position)} rpy {list(t.base_rpy)}")
     typer.echo(f"  start {list(t.start.position)}  goal {list(t.goal.position)}")
     typer.echo(f"  payload force {list(t.force)} N, moment {list(t.moment)} N m")
     for o in t.obstacles:
-        typer.echo(f"  obstacle {o.name or ''} centre {list(o.center)} radius {o.radius:g} m")
+        typer.echo(f"  obstacle {o.name or ''} {o.describe()}")
+    if t.floor is not None:
+        typer.echo(f"  floor at z = {t.floor.height:g} m")
     typer.echo(
         f"  dt {t.dt:g}, DOF {t.min_dof}..{t.max_dof}, planner {t.planner.method}, seed {t.seed}"
     )
@@ -239,6 +249,14 @@ def run(
         ),
     ] = None,
     library: LibraryOption = None,
+    builtin: Annotated[
+        str | None,
+        typer.Option(
+            "--task",
+            help="A built-in task by name instead of a file (synth task --list).",
+            show_default=False,
+        ),
+    ] = None,
     workers: Annotated[
         int | None,
         typer.Option(
@@ -317,7 +335,9 @@ def run(
         raise ResultsError(f"--resume {resume} and --out {out}: give one results folder")
     if scheduler is not None and dask_local is not None:
         raise ResultsError("--scheduler and --dask-local: give one Dask cluster")
-    t = Task.load(task_file) if task_file else Task.default()
+    if task_file is not None and builtin is not None:
+        raise TaskError("--task", "", "give a task file or --task NAME, not both")
+    t = Task.load(task_file) if task_file else Task.built_in(builtin or "paper")
     if planner is not None:
         if planner not in PLANNERS:
             raise TaskError(
