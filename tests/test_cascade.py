@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import sys
 from dataclasses import replace
 
@@ -17,6 +18,7 @@ from synth.model.task import Sphere, Task, Waypoint
 from synth.physics.path import JointPath
 from synth.physics.robot import Robot
 from synth.physics.torques import check_path, holds_payload
+from synth.planning.goals import spread
 from tests.utils import small_task, without_seconds
 
 NAME = "B-J1-L3-J1-L3-J1-L1-EE1"
@@ -115,8 +117,12 @@ def test_a_spent_budget_names_the_sets(library):
     verdict = _evaluate(task, candidate)
     assert not verdict.passed
     assert "OMPL RRTConnect found no path within 5 evaluations" in verdict.reason
-    assert "start configurations valid (from 1 kept solutions" in verdict.reason
-    assert "goal configurations valid (from 1 kept solutions" in verdict.reason
+    for label in ("start", "goal"):
+        assert re.search(
+            rf"\d+ of \d+ {label} configurations valid(, 32 of them spread for the planner)? "
+            r"\(from 1 kept solutions",
+            verdict.reason,
+        ), verdict.reason
 
 
 def test_cascade_is_deterministic(library):
@@ -170,3 +176,19 @@ def test_bitstar_can_follow_in_the_cascade(library):
     assert found["solved_by"] == "bitstar" and found["order"] == ["proposed", "bitstar"]
     collisions = collision_model(robot, task)
     assert verify_path(robot, collisions, task, verdict.candidate.path)["min_clearance"] > 0
+
+
+def test_spread_covers_every_cluster():
+    """Farthest-point selection: two far clusters both get picks, the closest first-found
+    configurations do not crowd them out, and the order is kept."""
+    rng = np.random.default_rng(3)
+    near = [np.array([0.0, 0.0]) + 0.01 * rng.standard_normal(2) for _ in range(20)]
+    far = [np.array([3.0, 0.0]) + 0.01 * rng.standard_normal(2) for _ in range(5)]
+    chosen = spread(near + far, 4)
+    assert len(chosen) == 4
+    assert sum(q[0] > 1.5 for q in chosen) >= 1 and sum(q[0] < 1.5 for q in chosen) >= 1
+    index = [
+        next(i for i, q in enumerate(near + far) if q is c or np.array_equal(q, c)) for c in chosen
+    ]
+    assert index == sorted(index) and index[0] == 0
+    assert len(spread(near[:3], 4)) == 3

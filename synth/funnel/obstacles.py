@@ -323,6 +323,7 @@ class ObstaclesStage(PerCandidateStage):
         found["evaluations"] = checker.evaluations
         found["planner_states"] = plan.raw_states
         found["planning_evaluations"] = plan.planning
+        found["rounds"] = plan.rounds
         result = plan.result
         if not result.ok:
             edges = ", ".join(f"{k} {n}" for k, n in checker.edge_failures.most_common(3))

@@ -62,14 +62,53 @@ class EdgeChecker:
         self.evaluations = 0
         self.edge_failures: Counter[str] = Counter()
         self._edges: dict[bytes, bool] = {}
+        self._screens: dict[bytes, bool] = {}
+        self._states: dict[bytes, bool] = {}
 
     def state_ok(self, q: np.ndarray) -> bool:
-        """Within limits, collision-free and holding the payload (one evaluation)."""
-        self.evaluations += 1
+        """Within limits, collision-free and holding the payload (one evaluation; cached)."""
+        key = q.tobytes()
+        known = self._states.get(key)
+        if known is None:
+            self.evaluations += 1
+            known = self._states[key] = self._valid(q)
+        return known
+
+    def _valid(self, q: np.ndarray) -> bool:
         if not self.robot.within_limits(q):
             return False
         d_world, _, d_own, _ = self.collisions.clearances(q)
         return bool(min(d_world, d_own) > 0.0) and holds_payload(self.robot, self.task, q)
+
+    def screen_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """The lazy test of the cubic segment from a to b (cached, in either direction): every
+        SCREEN-th of its samples collision-free and holding the payload, or, once the segment
+        was certified, the certificate's answer. Necessary for :meth:`edge_ok`, not sufficient:
+        a path of screened edges is certified edge by edge before it counts."""
+        key = a.tobytes() + b.tobytes()
+        known = self._edges.get(key)
+        if known is None:
+            known = self._screens.get(key)
+        if known is None:
+            known = self._screen(JointPath(np.array([a, b])))
+            self._screens[key] = self._screens[b.tobytes() + a.tobytes()] = known
+        return known
+
+    def _screen(self, segment: JointPath) -> bool:
+        a, b = segment.waypoints
+        steps = max(2, math.ceil(float(np.max(np.abs(b - a), initial=0.0)) / EDGE_STEP))
+        for q in segment.at(np.linspace(0.0, 1.0, max(2, steps // SCREEN) + 1)[1:-1]):
+            self.evaluations += 1
+            d_world, i_world, d_own, i_own = self.collisions.clearances(q)
+            if min(d_world, d_own) <= 0.0:
+                pair, d = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
+                contact = self.collisions.contact(pair, d)
+                self.edge_failures[failure_kind(contact.describe())] += 1
+                return False
+            if not holds_payload(self.robot, self.task, q):
+                self.edge_failures["overloaded"] += 1
+                return False
+        return True
 
     def edge_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
         """The cubic segment from a to b certified (cached, in either direction).
@@ -87,14 +126,8 @@ class EdgeChecker:
     def _check(self, segment: JointPath) -> bool:
         a, b = segment.waypoints
         steps = max(2, math.ceil(float(np.max(np.abs(b - a), initial=0.0)) / EDGE_STEP))
-        for q in segment.at(np.linspace(0.0, 1.0, max(2, steps // SCREEN) + 1)[1:-1]):
-            self.evaluations += 1
-            d_world, i_world, d_own, i_own = self.collisions.clearances(q)
-            if min(d_world, d_own) <= 0.0:
-                pair, d = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
-                contact = self.collisions.contact(pair, d)
-                self.edge_failures[failure_kind(contact.describe())] += 1
-                return False
+        if not self.screen_ok(a, b):
+            return False
         check = self.collisions.check_path(segment, 1.0 / steps)
         self.evaluations += check.samples
         if not check.free:

@@ -3,10 +3,13 @@
 The kinematics stage keeps a few IK solutions per target (8 by default) and the static stage
 keeps those that hold the payload; at an obstacle they may all collide, or be cut off from each
 other by a joint limit, while other solutions of the same target are free. So each target's
-set is searched further, from the kept solutions, until ``goal_samples`` valid ones (within
-limits, collision-free, holding the payload) are found, and only those go to the planner.
-The set remembers how many configurations were tried and why the others failed, for the
-composition's reason.
+set is searched further, from the kept solutions, until :data:`POOL` times ``goal_samples``
+valid ones (within limits, collision-free, holding the payload) are found or the search's
+rounds end, and ``goal_samples`` of them, spread over the pool by farthest-point selection in
+joint space, go to the planner: the first valid configurations a search finds cluster (around
+its seeds, often on one side of an obstacle), a spread set covers the branches and the
+self-motion manifold the search reached. The set remembers how many configurations were
+tried and why the others failed, for the composition's reason.
 """
 
 from __future__ import annotations
@@ -21,6 +24,9 @@ from synth.model.task import Task
 from synth.physics.solutions import search_solutions
 from synth.planning.edges import EdgeChecker, describe_state, failure_kind
 
+POOL = 4
+"""The search looks for up to POOL times ``goal_samples`` valid configurations to choose from."""
+
 
 @dataclass(frozen=True)
 class ConfigurationSet:
@@ -28,7 +34,8 @@ class ConfigurationSet:
 
     Attributes:
         label: ``start`` or ``goal``.
-        valid: Valid configurations (nq,), the kept ones first.
+        valid: The valid configurations handed to the planner (nq,), spread over ``pool``.
+        pool: How many valid configurations the search found (``valid`` is chosen from them).
         tried: Distinct verified IK solutions looked at (the kept ones among them).
         kept: How many solutions the earlier stages kept (the search starts from them).
         failures: Why the invalid ones fail, counted by kind (e.g. 'link hits O2').
@@ -37,17 +44,19 @@ class ConfigurationSet:
 
     label: str
     valid: tuple[np.ndarray, ...]
+    pool: int
     tried: int
     kept: int
     failures: dict[str, int]
     example: str
 
     def describe(self) -> str:
-        """E.g. '3 of 40 goal configurations valid (8 kept, 32 sampled; 37 collide: ...)'."""
-        text = (
-            f"{len(self.valid)} of {self.tried} {self.label} configurations valid "
-            f"(from {self.kept} kept solutions and a search of the solution set"
-        )
+        """E.g. '40 of 130 goal configurations valid, 32 of them spread for the planner (from
+        8 kept solutions and a search of the solution set; invalid: link hits O2 90; e.g. ...)'."""
+        text = f"{self.pool} of {self.tried} {self.label} configurations valid"
+        if len(self.valid) < self.pool:
+            text += f", {len(self.valid)} of them spread for the planner"
+        text += f" (from {self.kept} kept solutions and a search of the solution set"
         if self.failures:
             kinds = ", ".join(f"{k} {n}" for k, n in sorted(self.failures.items()))
             text += f"; invalid: {kinds}; e.g. {self.example}"
@@ -62,15 +71,17 @@ def configuration_set(
     rng: np.random.Generator,
 ) -> ConfigurationSet:
     """The valid configurations at the task's start or goal: a search of the target's solution
-    set (:func:`synth.physics.solutions.search_solutions`, from the kept solutions, random seeds and
-    null-space walks) until ``goal_samples`` valid ones are found or its rounds end."""
+    set (:func:`synth.physics.solutions.search_solutions`, from the kept solutions, random
+    seeds and null-space walks) until POOL x ``goal_samples`` valid ones are found or its
+    rounds end; ``goal_samples`` of them spread by :func:`spread`."""
     waypoint = task.start if label == "start" else task.goal
+    want = max(1, task.planner.goal_samples)
     found = search_solutions(
         checker.robot,
         task.target(waypoint),
         task.ik_settings(waypoint),
         rng,
-        max(1, task.planner.goal_samples),
+        POOL * want,
         starts=kept,
         accept=checker.state_ok,
         seeds=task.planner.goal_samples,
@@ -83,9 +94,27 @@ def configuration_set(
         example = example or why
     return ConfigurationSet(
         label,
-        found.accepted,
+        spread(found.accepted, want),
+        len(found.accepted),
         len(found.accepted) + len(found.rejected),
         len(kept),
         dict(failures),
         example,
     )
+
+
+def spread(configurations: Sequence[np.ndarray], count: int) -> tuple[np.ndarray, ...]:
+    """``count`` of the configurations, spread by farthest-point selection (Euclidean distance
+    in joint space [rad | m], the planner's metric): the first, then each time the one
+    farthest from those chosen (ties to the earlier). All of them when there are at most
+    ``count``; the chosen keep their original order."""
+    if len(configurations) <= count:
+        return tuple(configurations)
+    Q = np.array(configurations)
+    chosen = [0]
+    nearest = np.linalg.norm(Q - Q[0], axis=1)
+    while len(chosen) < count:
+        k = int(np.argmax(nearest))
+        chosen.append(k)
+        nearest = np.minimum(nearest, np.linalg.norm(Q - Q[k], axis=1))
+    return tuple(Q[k] for k in sorted(chosen))

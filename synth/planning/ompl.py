@@ -37,6 +37,8 @@ LABELS = {"rrtconnect": "OMPL RRTConnect", "bitstar": "OMPL BIT*"}
 
 SHORTCUT_SHARE = 0.25
 """Share of the budget (beyond it) that the shortcutting may spend."""
+MAX_ROUNDS = 64
+"""Most lazy planning rounds (each ends at an edge of a found path that fails certification)."""
 
 
 def load_ompl() -> tuple[ModuleType, ModuleType, ModuleType]:
@@ -67,11 +69,14 @@ class JointPlan:
         raw_states: Via points of the planner's own path before shortcutting.
         planning: Evaluations the planner spent before it stopped (the shortcutting not
             counted): with a budget b >= planning the outcome is the same.
+        rounds: Lazy planning rounds (1 + the found paths with an edge that failed
+            certification).
     """
 
     result: PlanResult
     raw_states: int
     planning: int
+    rounds: int
 
 
 def _values(state: Any, n: int) -> np.ndarray:
@@ -95,6 +100,14 @@ def plan_between(
 ) -> JointPlan:
     """A certified joint path from any of ``starts`` to any of ``goals`` (valid states).
 
+    The planner plans lazily: its motion validity is the edge checker's screen
+    (:meth:`~synth.planning.edges.EdgeChecker.screen_ok`), a few samples of each edge, and
+    the edges of a path it finds are then certified one by one. When one fails, it is marked
+    invalid and the planner plans again from scratch with the same seed, so it retraces its
+    steps (answered from the checker's caches, at no cost) up to that edge and goes another
+    way; the budget covers all the rounds. Most edges a planner tries are never on a path,
+    so certifying only those on one saves most of the work.
+
     Args:
         checker: State and edge validity of the robot (its evaluation count is the budget's
             measure).
@@ -105,6 +118,58 @@ def plan_between(
             SHORTCUT_SHARE of it).
         seed: Seed of OMPL's generators for this problem (1 .. 2**31 - 1).
     """
+    spent_before = checker.evaluations
+    limit = spent_before + budget
+    states: list[np.ndarray] = []
+    rounds = 0
+    while checker.evaluations < limit and rounds < MAX_ROUNDS:
+        rounds += 1
+        found = _solve(checker, starts, goals, planner, limit, seed)
+        if found is None:
+            break
+        failed = next(
+            (i for i in range(len(found) - 1) if not checker.edge_ok(found[i], found[i + 1])),
+            None,
+        )
+        if failed is None:
+            states = found
+            break
+    planning = checker.evaluations - spent_before
+    if not states:
+        return JointPlan(
+            PlanResult(
+                False,
+                f"no path within {budget} evaluations",
+                None,
+                evaluations=planning,
+            ),
+            0,
+            planning,
+            rounds,
+        )
+    raw = len(states)
+    states = _certified(states, checker)
+    states = shortcut(states, checker, int(SHORTCUT_SHARE * budget))
+    return JointPlan(
+        PlanResult(
+            True, "", JointPath(np.array(states)), evaluations=checker.evaluations - spent_before
+        ),
+        raw,
+        planning,
+        rounds,
+    )
+
+
+def _solve(
+    checker: EdgeChecker,
+    starts: list[np.ndarray],
+    goals: list[np.ndarray],
+    planner: OMPLPlanner,
+    limit: int,
+    seed: int,
+) -> list[np.ndarray] | None:
+    """One OMPL solve on screened edges until the checker's evaluations reach ``limit``:
+    the states of the path found, or None."""
     ob, og, ou = load_ompl()
     robot = checker.robot
     n = robot.nq
@@ -121,7 +186,7 @@ def plan_between(
 
     class Motions(ob.MotionValidator):  # type: ignore[name-defined]
         def checkMotion(self, s1: Any, s2: Any) -> bool:
-            return checker.edge_ok(_values(s1, n), _values(s2, n))
+            return checker.screen_ok(_values(s1, n), _values(s2, n))
 
     class GoalSet(ob.GoalSampleableRegion):  # type: ignore[name-defined]
         """The goal configurations, sampled in turn; satisfied on (numerically) one of them."""
@@ -152,42 +217,19 @@ def plan_between(
     chosen = og.RRTConnect(si) if planner == "rrtconnect" else og.BITstar(si)
     setup.setPlanner(chosen)
     setup.setup()
-    limit = checker.evaluations + budget
-    spent_before = checker.evaluations
     done = ob.PlannerTerminationCondition(lambda: bool(checker.evaluations >= limit))
     if planner == "bitstar":
         done = ob.plannerOrTerminationCondition(
             done, ob.exactSolnPlannerTerminationCondition(setup.getProblemDefinition())
         )
     solved = bool(setup.solve(done)) and bool(setup.haveExactSolutionPath())
-    planning = checker.evaluations - spent_before
-    states: list[np.ndarray] = []
+    states: list[np.ndarray] | None = None
     if solved:
         path = setup.getSolutionPath()
         states = [_values(path.getState(i), n) for i in range(path.getStateCount())]
     setup.clear()
     del setup, si, motions, goal, chosen, done
-    if not solved:
-        return JointPlan(
-            PlanResult(
-                False,
-                f"no path within {budget} evaluations",
-                None,
-                evaluations=checker.evaluations - spent_before,
-            ),
-            0,
-            planning,
-        )
-    raw = len(states)
-    states = _certified(states, checker)
-    states = shortcut(states, checker, int(SHORTCUT_SHARE * budget))
-    return JointPlan(
-        PlanResult(
-            True, "", JointPath(np.array(states)), evaluations=checker.evaluations - spent_before
-        ),
-        raw,
-        planning,
-    )
+    return states
 
 
 def _certified(states: list[np.ndarray], checker: EdgeChecker) -> list[np.ndarray]:
