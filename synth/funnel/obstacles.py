@@ -303,8 +303,8 @@ class ObstaclesStage(PerCandidateStage):
             sets.append(configuration_set(checker, task, "goal", candidate.q_goal, rng))
         starts, goals = sets
         found: dict[str, Any] = {
-            "starts": [starts.tried, len(starts.valid)],
-            "goals": [goals.tried, len(goals.valid)],
+            "starts": [starts.tried, starts.pool],
+            "goals": [goals.tried, goals.pool],
         }
         for s in (starts, goals):
             if not s.valid:

@@ -246,7 +246,7 @@ def search_holding_many(
         found.update(zip(members, results, strict=True))
     method = (
         f"{budget.seeds} seeds, {budget.rounds} rounds of {budget.elite} x {budget.walks} "
-        "null-space walks from the least loaded"
+        f"null-space walks from the least loaded, {budget.spread:g} apart"
     )
     out = []
     for k, (robot, solutions, _) in enumerate(items):

@@ -7,9 +7,12 @@ configuration q on the target (TCP within the tolerance) that minimises the wors
 
 1. IK (:func:`synth.physics.ik.solve_batch`) from the given starts and ``seeds`` seeds per target
    (the mid-range configuration, then uniform random ones);
-2. ``rounds`` times: the ``elite`` least loaded solutions of each target each take ``walks``
-   random steps along the null space of their TCP Jacobian (lengths log-uniform in ``step``), and
-   the steps are projected back onto the target with the same IK;
+2. ``rounds`` times: the ``elite`` least loaded solutions of each target that differ from each
+   other by more than ``spread`` in some joint (the least loaded of its neighbourhood each:
+   several branches of the solution set stay in the search, not only the neighbours of the
+   best one) each take ``walks`` random steps along the null space of their TCP Jacobian
+   (lengths log-uniform in ``step``), and the steps are projected back onto the target with
+   the same IK;
 3. a target stops as soon as ``want`` of its solutions hold (ratio <= 1 + 1e-9).
 
 Every target of one call shares the batch (all chains have the same number of joints), so a
@@ -44,6 +47,7 @@ class HoldingBudget:
         walks: Walks per elite solution and round.
         step: Range of a walk's length, its largest joint move [rad | m], drawn log-uniformly
             (large steps explore, small ones refine).
+        spread: Elite solutions differ by more than this in some joint [rad | m].
     """
 
     seeds: int = 32
@@ -51,6 +55,7 @@ class HoldingBudget:
     elite: int = 4
     walks: int = 8
     step: tuple[float, float] = (0.01, 0.8)
+    spread: float = 0.3
 
     @property
     def starts(self) -> int:
@@ -193,7 +198,9 @@ def search_holding_batch(
         if round_ == budget.rounds:
             break
         q0 = [np.empty((0, t.chain.n)) for t in targets]
-        elites = {i: _elite(pool[i], budget.elite) for i in open_ if len(holding[i]) < want}
+        elites = {
+            i: _elite(pool[i], budget.elite, budget.spread) for i in open_ if len(holding[i]) < want
+        }
         walkers = [i for i, e in elites.items() if e and targets[i].chain.n > 3]
         if not walkers:
             continue
@@ -207,7 +214,7 @@ def search_holding_batch(
     results = []
     for i in range(T):
         holding[i].sort(key=lambda e: e[0])
-        least = tuple(_elite(pool[i], budget.elite))
+        least = tuple(_elite(pool[i], budget.elite, budget.spread))
         ratio = pool[i][0][0] if pool[i] else np.inf
         held = tuple(q for _, q in holding[i])
         results.append(HoldingResult(held, least, ratio, len(pool[i]), starts[i]))
@@ -220,12 +227,13 @@ def _seeds(target: HoldingTarget, count: int) -> np.ndarray:
     return draw_seeds(target.chain.lower, target.chain.upper, count, target.rng)
 
 
-def _elite(pool: list[tuple[float, np.ndarray]], count: int) -> list[np.ndarray]:
-    """The ``count`` least loaded distinct configurations of a pool (sorts the pool)."""
+def _elite(pool: list[tuple[float, np.ndarray]], count: int, separation: float) -> list[np.ndarray]:
+    """The ``count`` least loaded configurations of a pool that differ from each other by more
+    than ``separation`` in some joint (sorts the pool)."""
     pool.sort(key=lambda e: e[0])
     chosen: list[np.ndarray] = []
     for _, q in pool:
-        if all(np.max(np.abs(q - c)) > 1e-3 for c in chosen):
+        if all(np.max(np.abs(q - c)) > separation for c in chosen):
             chosen.append(q)
             if len(chosen) == count:
                 break

@@ -23,7 +23,7 @@ import numpy as np
 
 from synth.model.task import Task
 from synth.physics.collision import CollisionModel, Contact
-from synth.physics.path import JointPath
+from synth.physics.path import JointPath, cubic_blend
 from synth.physics.robot import Robot
 from synth.physics.torques import check_path, holds_payload
 
@@ -64,6 +64,9 @@ class EdgeChecker:
         self._edges: dict[bytes, bool] = {}
         self._screens: dict[bytes, bool] = {}
         self._states: dict[bytes, bool] = {}
+        self._kinds: dict[int, str] = {}  # a pair's failure kind
+        self._lower = robot.lower - 1e-9
+        self._upper = robot.upper + 1e-9
 
     def state_ok(self, q: np.ndarray) -> bool:
         """Within limits, collision-free and holding the payload (one evaluation; cached)."""
@@ -75,7 +78,7 @@ class EdgeChecker:
         return known
 
     def _valid(self, q: np.ndarray) -> bool:
-        if not self.robot.within_limits(q):
+        if (q < self._lower).any() or (q > self._upper).any():  # as Robot.within_limits
             return False
         d_world, _, d_own, _ = self.collisions.clearances(q)
         return bool(min(d_world, d_own) > 0.0) and holds_payload(self.robot, self.task, q)
@@ -90,25 +93,35 @@ class EdgeChecker:
         if known is None:
             known = self._screens.get(key)
         if known is None:
-            known = self._screen(JointPath(np.array([a, b])))
+            known = self._screen(a, b)
             self._screens[key] = self._screens[b.tobytes() + a.tobytes()] = known
         return known
 
-    def _screen(self, segment: JointPath) -> bool:
-        a, b = segment.waypoints
-        steps = max(2, math.ceil(float(np.max(np.abs(b - a), initial=0.0)) / EDGE_STEP))
-        for q in segment.at(np.linspace(0.0, 1.0, max(2, steps // SCREEN) + 1)[1:-1]):
+    def _screen(self, a: np.ndarray, b: np.ndarray) -> bool:
+        steps = max(2, math.ceil(float(np.abs(b - a).max(initial=0.0)) / EDGE_STEP))
+        m = max(2, steps // SCREEN)
+        s = cubic_blend(np.arange(1, m) / m)[:, None]
+        Q = a * (1.0 - s) + b * s  # JointPath.cubic(a, b).at(t), its interior samples
+        clearances = self.collisions.clearances
+        for q in Q:
             self.evaluations += 1
-            d_world, i_world, d_own, i_own = self.collisions.clearances(q)
-            if min(d_world, d_own) <= 0.0:
-                pair, d = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
-                contact = self.collisions.contact(pair, d)
-                self.edge_failures[failure_kind(contact.describe())] += 1
+            d_world, i_world, d_own, i_own = clearances(q)
+            if d_world <= 0.0 or d_own <= 0.0:
+                self._count_contact(*((i_world, d_world) if d_world <= d_own else (i_own, d_own)))
                 return False
+        for q in Q:  # after the collisions: most rejected edges collide
             if not holds_payload(self.robot, self.task, q):
                 self.edge_failures["overloaded"] += 1
                 return False
         return True
+
+    def _count_contact(self, pair: int, clearance: float) -> None:
+        kind = self._kinds.get(pair)
+        if kind is None:
+            kind = self._kinds[pair] = failure_kind(
+                self.collisions.contact(pair, clearance).describe()
+            )
+        self.edge_failures[kind] += 1
 
     def edge_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
         """The cubic segment from a to b certified (cached, in either direction).
