@@ -69,6 +69,18 @@ def _candidate(enumeration: Enumeration, record: Record) -> Candidate:
     )
 
 
+def _sets(step: dict) -> str:
+    """'starts 40/196 valid, goals 128/130, 2 rounds, 4210 evaluations' of an OMPL step."""
+    text = []
+    for key in ("starts", "goals"):
+        if key in step:
+            tried, valid = step[key]
+            text.append(f"{key} {valid}/{tried} valid")
+    if "planning_evaluations" in step:
+        text.append(f"{step.get('rounds', 1)} rounds, {step['planning_evaluations']} evaluations")
+    return ", ".join(text)
+
+
 def _retry(job: tuple[Task, int, Record]) -> tuple[str, bool, float, str]:
     task, _, record = job
     enumeration = Enumeration(load_library(), task.min_dof, task.max_dof)
@@ -76,7 +88,10 @@ def _retry(job: tuple[Task, int, Record]) -> tuple[str, bool, float, str]:
     verdict = ObstaclesStage("cascade").evaluate(
         [_candidate(enumeration, record)], task, Context()
     )[0]
-    return record.name, verdict.passed, time.process_time() - started, verdict.reason
+    steps = verdict.candidate.data["obstacles"]["steps"]
+    own = record.data["obstacles"]["steps"][-1]
+    detail = f"reference: {_sets(steps[-1])}; the cascade's: {_sets(own)}"
+    return record.name, verdict.passed, time.process_time() - started, detail
 
 
 def main() -> None:
@@ -109,10 +124,10 @@ def main() -> None:
     outcomes = []
     with multiprocessing.get_context("fork").Pool(args.workers) as pool:
         for outcome in pool.imap(_retry, jobs, chunksize=1):
-            name, ok, cpu, _ = outcome
+            name, ok, cpu, detail = outcome
             outcomes.append(outcome)
             verdict = "MISS: solved by the reference" if ok else "rejected by the reference too"
-            print(f"  {len(outcomes):4d} {name}: {verdict} ({cpu:.2f} s)", flush=True)
+            print(f"  {len(outcomes):4d} {name}: {verdict} ({cpu:.2f} s; {detail})", flush=True)
     misses = [(name, cpu) for name, ok, cpu, _ in outcomes if ok]
     k, n = len(misses), len(outcomes)
     print(

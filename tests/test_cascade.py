@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import re
 import sys
 from dataclasses import replace
@@ -18,7 +19,9 @@ from synth.model.task import Sphere, Task, Waypoint
 from synth.physics.path import JointPath
 from synth.physics.robot import Robot
 from synth.physics.torques import check_path, holds_payload
-from synth.planning.goals import spread
+from synth.planning.edges import EdgeChecker
+from synth.planning.goals import configuration_set, spread
+from synth.planning.ompl import plan_between
 from tests.utils import small_task, without_seconds
 
 NAME = "B-J1-L3-J1-L3-J1-L1-EE1"
@@ -192,3 +195,38 @@ def test_spread_covers_every_cluster():
     ]
     assert index == sorted(index) and index[0] == 0
     assert len(spread(near[:3], 4)) == 3
+
+
+def test_lazy_planning_replans_around_an_edge_the_certificate_rejects(library):
+    """The planner plans on screened edges; an edge of its path that fails certification is
+    marked invalid and the next round goes around it; every edge of the result is certified."""
+    robot, _, _ = _scene(library, [])
+    robot, task, _ = _scene(library, [_post(robot)])
+    collisions = collision_model(robot, task)
+
+    class Refusing(EdgeChecker):
+        """Refuses (as if uncertified) the first edge ever certified."""
+
+        refused: tuple[bytes, bytes] | None = None
+
+        def _check(self, segment: JointPath) -> bool:
+            a, b = segment.waypoints
+            if self.refused is None:
+                self.refused = (a.tobytes(), b.tobytes())
+                return False
+            return super()._check(segment)
+
+    checker = Refusing(robot, collisions, task)
+    rng = np.random.default_rng(5)
+    starts = configuration_set(checker, task, "start", (Q_START,), rng).valid
+    goals = configuration_set(checker, task, "goal", (Q_GOAL,), rng).valid
+    plan = plan_between(
+        checker, list(starts), list(goals), planner="rrtconnect", budget=20000, seed=7
+    )
+    assert plan.result.ok and plan.rounds >= 2
+    waypoints = plan.result.path.waypoints
+    fresh = EdgeChecker(robot, collisions, task)
+    assert all(fresh.edge_ok(a, b) for a, b in itertools.pairwise(waypoints))
+    assert checker.refused is not None
+    edges = {(a.tobytes(), b.tobytes()) for a, b in itertools.pairwise(waypoints)}
+    assert checker.refused not in edges
