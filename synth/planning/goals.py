@@ -14,6 +14,7 @@ tried and why the others failed, for the composition's reason.
 
 from __future__ import annotations
 
+import functools
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -26,6 +27,8 @@ from synth.planning.edges import EdgeChecker, describe_state, failure_kind
 
 POOL = 4
 """The search looks for up to POOL times ``goal_samples`` valid configurations to choose from."""
+ESCALATE = 4
+"""Where fewer than ``goal_samples`` are valid, a second search with ESCALATE times the seeds."""
 
 
 @dataclass(frozen=True)
@@ -73,10 +76,13 @@ def configuration_set(
     """The valid configurations at the task's start or goal: a search of the target's solution
     set (:func:`synth.physics.solutions.search_solutions`, from the kept solutions, random
     seeds and null-space walks) until POOL x ``goal_samples`` valid ones are found or its
-    rounds end; ``goal_samples`` of them spread by :func:`spread`."""
+    rounds end; ``goal_samples`` of them spread by :func:`spread`. Where fewer than
+    ``goal_samples`` are valid (the solutions found collide or are overloaded), a second
+    search with ESCALATE times the seeds adds its distinct solutions."""
     waypoint = task.start if label == "start" else task.goal
     want = max(1, task.planner.goal_samples)
-    found = search_solutions(
+    search = functools.partial(
+        search_solutions,
         checker.robot,
         task.target(waypoint),
         task.ik_settings(waypoint),
@@ -84,19 +90,24 @@ def configuration_set(
         POOL * want,
         starts=kept,
         accept=checker.state_ok,
-        seeds=task.planner.goal_samples,
     )
+    found = search(seeds=task.planner.goal_samples)
+    accepted, rejected = list(found.accepted), list(found.rejected)
+    if len(accepted) < want:
+        more = search(seeds=ESCALATE * task.planner.goal_samples)
+        accepted = _merge(accepted, more.accepted)
+        rejected = _merge(rejected, more.rejected)
     failures: Counter[str] = Counter()
     example = ""
-    for q in found.rejected:
+    for q in rejected:
         why = describe_state(checker.robot, checker.collisions, task, q)
         failures[failure_kind(why)] += 1
         example = example or why
     return ConfigurationSet(
         label,
-        spread(found.accepted, want),
-        len(found.accepted),
-        len(found.accepted) + len(found.rejected),
+        spread(accepted, want),
+        len(accepted),
+        len(accepted) + len(rejected),
         len(kept),
         dict(failures),
         example,
@@ -118,3 +129,15 @@ def spread(configurations: Sequence[np.ndarray], count: int) -> tuple[np.ndarray
         chosen.append(k)
         nearest = np.minimum(nearest, np.linalg.norm(Q - Q[k], axis=1))
     return tuple(Q[k] for k in sorted(chosen))
+
+
+def _merge(
+    first: list[np.ndarray], more: Sequence[np.ndarray], separation: float = 1e-3
+) -> list[np.ndarray]:
+    """first, then those of ``more`` that differ from every one kept by more than
+    ``separation`` in some joint [rad | m] (as the solution search's distinctness)."""
+    out = list(first)
+    for q in more:
+        if not out or np.min(np.max(np.abs(np.array(out) - q), axis=1)) > separation:
+            out.append(q)
+    return out
