@@ -25,7 +25,7 @@ from synth.model.task import Task
 from synth.physics.collision import CollisionModel, Contact
 from synth.physics.path import JointPath, cubic_blend
 from synth.physics.robot import Robot
-from synth.physics.torques import check_path, holds_payload
+from synth.physics.torques import check_path, describe_excess, holding_torques, holds_payload
 
 EDGE_STEP = 0.05
 """Largest joint step between the samples of an edge's check [rad | m]."""
@@ -41,8 +41,6 @@ def describe_state(robot: Robot, collisions: CollisionModel, task: Task, q: np.n
     if contact is not None:
         return contact.describe()
     if not holds_payload(robot, task, q):
-        from synth.physics.torques import describe_excess, holding_torques
-
         return describe_excess(robot, holding_torques(robot, task, q), "").rstrip()
     return ""
 
@@ -64,6 +62,7 @@ class EdgeChecker:
         self._edges: dict[bytes, bool] = {}
         self._screens: dict[bytes, bool] = {}
         self._states: dict[bytes, bool] = {}
+        self._why: dict[bytes, tuple[int, float] | None] = {}  # an invalid state's contact
         self._kinds: dict[int, str] = {}  # a pair's failure kind
         self._lower = robot.lower - 1e-9
         self._upper = robot.upper + 1e-9
@@ -80,8 +79,33 @@ class EdgeChecker:
     def _valid(self, q: np.ndarray) -> bool:
         if (q < self._lower).any() or (q > self._upper).any():  # as Robot.within_limits
             return False
-        d_world, _, d_own, _ = self.collisions.clearances(q)
-        return bool(min(d_world, d_own) > 0.0) and holds_payload(self.robot, self.task, q)
+        d_world, i_world, d_own, i_own = self.collisions.clearances(q)
+        if d_world <= 0.0 or d_own <= 0.0:  # the closest pair, as CollisionModel.first_contact
+            self._why[q.tobytes()] = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
+            return False
+        if not holds_payload(self.robot, self.task, q):
+            self._why[q.tobytes()] = None
+            return False
+        return True
+
+    def failure(self, q: np.ndarray) -> tuple[str, str]:
+        """(kind, reason) of an invalid state that :meth:`state_ok` refused, as
+        :func:`failure_kind` of :func:`describe_state` (without computing its distances
+        again)."""
+        key = q.tobytes()
+        if key not in self._why:
+            why = describe_state(self.robot, self.collisions, self.task, q)
+            return failure_kind(why), why
+        contact = self._why[key]
+        if contact is None:  # collision-free, overloaded
+            why = describe_excess(self.robot, holding_torques(self.robot, self.task, q), "")
+            return failure_kind(why.rstrip()), why.rstrip()
+        pair, clearance = contact
+        why = self.collisions.contact(pair, clearance).describe()
+        kind = self._kinds.get(pair)
+        if kind is None:
+            kind = self._kinds[pair] = failure_kind(why)
+        return kind, why
 
     def screen_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
         """The lazy test of the cubic segment from a to b (cached, in either direction): every

@@ -23,7 +23,7 @@ import numpy as np
 
 from synth.model.task import Task
 from synth.physics.solutions import search_solutions
-from synth.planning.edges import EdgeChecker, describe_state, failure_kind
+from synth.planning.edges import EdgeChecker
 
 POOL = 4
 """The search looks for up to POOL times ``goal_samples`` valid configurations to choose from."""
@@ -100,8 +100,8 @@ def configuration_set(
     failures: Counter[str] = Counter()
     example = ""
     for q in rejected:
-        why = describe_state(checker.robot, checker.collisions, task, q)
-        failures[failure_kind(why)] += 1
+        kind, why = checker.failure(q)
+        failures[kind] += 1
         example = example or why
     return ConfigurationSet(
         label,
@@ -138,6 +138,7 @@ def _merge(
     ``separation`` in some joint [rad | m] (as the solution search's distinctness)."""
     out = list(first)
     for q in more:
-        if not out or np.min(np.max(np.abs(np.array(out) - q), axis=1)) > separation:
+        kept = np.array(out).reshape(len(out), len(q))
+        if not len(out) or np.abs(kept - q).max(axis=1).min() > separation:
             out.append(q)
     return out
