@@ -272,16 +272,50 @@ def run(
             show_default=False,
         ),
     ] = None,
+    resume: Annotated[
+        str | None,
+        typer.Option(
+            "--resume",
+            metavar="OUT",
+            help="Continue the interrupted run in this results folder (same task, --planner "
+            "and --library; checked): decided compositions are kept, the rest decided.",
+            show_default=False,
+        ),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            help="Run on a Dask cluster: its scheduler's address, e.g. tcp://HOST:8786 "
+            "(pip install 'synth[dask]').",
+            show_default=False,
+        ),
+    ] = None,
+    dask_local: Annotated[
+        int | None,
+        typer.Option(
+            "--dask-local",
+            min=1,
+            metavar="N",
+            help="Run on a Dask LocalCluster of N worker processes started for the run.",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run the synthesis funnel over every composition and write a results folder."""
     from dataclasses import replace
 
-    from synth.exceptions import TaskError
+    from synth.exceptions import ResultsError, TaskError
     from synth.funnel.synthesis import synthesize
     from synth.io.progress import StageBars
     from synth.io.report import table_ii
     from synth.model.task import PLANNERS, Task
 
+    folder = out if resume is None else resume
+    if resume is not None and out not in ("results", resume):
+        raise ResultsError(f"--resume {resume} and --out {out}: give one results folder")
+    if scheduler is not None and dask_local is not None:
+        raise ResultsError("--scheduler and --dask-local: give one Dask cluster")
     t = Task.load(task_file) if task_file else Task.default()
     if planner is not None:
         if planner not in PLANNERS:
@@ -291,14 +325,24 @@ def run(
         t = replace(t, planner=replace(t.planner, method=planner))  # type: ignore[arg-type]
     lib = _library(library)
     with StageBars(enabled=not quiet) as bars:
-        result = synthesize(t, lib, workers=workers, out=out, progress=bars.update, best=best)
+        result = synthesize(
+            t,
+            lib,
+            workers=workers,
+            out=folder,
+            progress=bars.update,
+            best=best,
+            resume=resume is not None,
+            scheduler=scheduler,
+            dask_local=dask_local,
+        )
     typer.echo(
         f"task {t.name!r}, library {lib.name!r}: {result.total} compositions, "
-        f"{result.workers} worker(s)"
+        f"{result.workers} worker(s), {result.executor}"
     )
     from synth.io.report import planner_comparison, planner_table, planner_tally
 
-    tally = planner_tally(result.records.values())
+    tally = planner_tally(result.planner_records())
     paper = t.is_default() and best is None
     typer.echo(table_ii(result.stages, result.total, paper=paper, planners=tally))
     if tally:
@@ -307,9 +351,13 @@ def run(
     comparison = planner_comparison(result)
     if comparison:
         typer.echo(comparison)
-    typer.echo(f"{len(result.survivors)} survivor(s); results in {out}/")
+    typer.echo(f"{len(result.survivors)} survivor(s); results in {folder}/")
     if result.interrupted:
-        typer.echo("interrupted: the finished stages' records are kept", err=True)
+        typer.echo(
+            f"interrupted: every decided composition is kept; continue with "
+            f"synth run --resume {folder} (the same task and options)",
+            err=True,
+        )
         raise typer.Exit(130)
 
 
@@ -458,6 +506,61 @@ def report_command(
 
     path = write_report(results, output, best=best)
     typer.echo(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
+
+
+@app.command("import-modules")
+def import_modules_command(
+    modules: Annotated[Path, typer.Argument(help="A Timor/CoBRA module set (modules.json).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="The kit folder to write.")],
+    drop: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="A field whose facts may be left out (gearRatio, motorInertia, "
+            "limits.acceleration, ignore_collisions, header); repeat. They go to IMPORT.md.",
+            show_default=False,
+        ),
+    ] = None,
+    cap_infinite: Annotated[
+        float | None,
+        typer.Option(help="Replace infinite efforts and velocities by this value.", min=0.0),
+    ] = None,
+    balance_inertia: Annotated[
+        bool,
+        typer.Option(help="Raise inertias that break the triangle inequality until they hold."),
+    ] = False,
+    min_moving_mass: Annotated[
+        float | None,
+        typer.Option(help="Give massless bodies that a joint moves this mass [kg].", min=0.0),
+    ] = None,
+    meshes: Annotated[
+        str, typer.Option(help="copy: mesh files into the kit; relative: name them in place.")
+    ] = "copy",
+) -> None:
+    """Convert a Timor/CoBRA module set into a synth module library (one file per module)."""
+    from synth.exceptions import KitImportError
+    from synth.model.library import load_library
+    from synth.model.timor import import_modules, write_kit
+
+    if meshes not in ("copy", "relative"):
+        raise typer.BadParameter("--meshes is copy or relative")
+    try:
+        result = import_modules(
+            modules,
+            drop=drop or (),
+            cap_infinite=cap_infinite,
+            balance_inertia=balance_inertia,
+            min_moving_mass=min_moving_mass,
+        )
+    except KitImportError as e:
+        for line in e.problems:
+            typer.echo(f"error: {line}", err=True)
+        raise typer.Exit(1) from None
+    write_kit(result, output, meshes=meshes)
+    library = load_library(output)  # every module file loads, or the error names it
+    typer.echo(
+        f"wrote {len(library)} modules to {output} ({len(result.dropped)} fact(s) dropped, "
+        f"{len(result.adjusted)} value(s) adjusted: {output / 'IMPORT.md'})"
+    )
 
 
 def main() -> None:

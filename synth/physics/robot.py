@@ -117,21 +117,21 @@ class Robot:
 
     def _bodies(self) -> tuple[BodyShape, ...]:
         assert self.composition is not None
-        frames = {frame.name: i for i, frame in enumerate(self.model.frames)}
         bodies = []
         for position, spec in enumerate(self.composition.modules):
-            cylinder = spec.collision
-            frame = frames[module_prefix(position, spec) + cylinder.link]
-            bodies.append(
-                BodyShape(
-                    position,
-                    spec.kind,
-                    frame,
-                    cylinder.T_link_cylinder,
-                    cylinder.radius,
-                    cylinder.length,
+            for cylinder in spec.collisions:
+                name = module_prefix(position, spec) + cylinder.link
+                frame = self.model.getFrameId(name, pin.FrameType.BODY)
+                bodies.append(
+                    BodyShape(
+                        position,
+                        spec.kind,
+                        frame,
+                        cylinder.T_link_cylinder,
+                        cylinder.radius,
+                        cylinder.length,
+                    )
                 )
-            )
         return tuple(bodies)
 
     # ------------------------------------------------------------------ kinematics
@@ -188,6 +188,31 @@ class Robot:
             tau = tau + pin.computeGeneralizedGravity(self.model, self.data, q)
         return tau
 
+    def static_torques_many(
+        self,
+        Q: npt.ArrayLike,
+        force: npt.ArrayLike,
+        moment: npt.ArrayLike = (0.0, 0.0, 0.0),
+        *,
+        gravity: npt.ArrayLike | None = None,
+    ) -> np.ndarray:
+        """:meth:`static_torques` at each configuration of Q (m, nq), shape (m, nq) [N m | N].
+
+        The same formula, in one loop with the wrench converted once (the values are equal
+        to :meth:`static_torques`'s, bit for bit).
+        """
+        Q = np.asarray(Q, dtype=float).reshape(-1, self.nq)
+        f, n = np.asarray(force, dtype=float), np.asarray(moment, dtype=float)
+        model, data, tcp, frame = self.model, self.data, self.tcp_frame, pin.LOCAL_WORLD_ALIGNED
+        jacobian = pin.computeFrameJacobian
+        J = np.array([jacobian(model, data, q, tcp, frame) for q in Q]).reshape(-1, 6, self.nq)
+        tau = -(np.einsum("kij,i->kj", J[:, :3], f) + np.einsum("kij,i->kj", J[:, 3:], n))
+        if gravity is not None:
+            model.gravity.linear = np.asarray(gravity, dtype=float)
+            for k, q in enumerate(Q):
+                tau[k] = tau[k] + pin.computeGeneralizedGravity(model, data, q)
+        return tau
+
     def levers(self, q: npt.ArrayLike) -> np.ndarray:
         """|p_tcp - o_i| [m]: the distance from each joint's origin to the TCP, shape (nq,)."""
         pin.forwardKinematics(self.model, self.data, self._q(q))
@@ -198,7 +223,7 @@ class Robot:
     def within_limits(self, q: npt.ArrayLike, tol: float = 1e-9) -> bool:
         """True when lower - tol <= q <= upper + tol."""
         q = self._q(q)
-        return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
+        return bool((q >= self.lower - tol).all() and (q <= self.upper + tol).all())
 
     def cylinder_poses(self, q: npt.ArrayLike) -> np.ndarray:
         """Poses of the modules' collision cylinders in the base frame, shape (n_modules, 4, 4)."""
@@ -236,7 +261,7 @@ class Robot:
             [
                 sum(m.length for m in modules[k:])
                 for k, m in enumerate(modules)
-                if m.joint is not None
+                for _ in m.joints  # a module's joints share its bound
             ]
         )
 
@@ -245,7 +270,7 @@ class Robot:
         """M_i [kg]: the mass of the modules from joint i's module to the end, shape (nq,)."""
         modules = self._modules()
         return np.array(
-            [sum(m.mass for m in modules[k:]) for k, m in enumerate(modules) if m.joint is not None]
+            [sum(m.mass for m in modules[k:]) for k, m in enumerate(modules) for _ in m.joints]
         )
 
     def _modules(self) -> tuple[ModuleSpec, ...]:
