@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -81,7 +82,11 @@ def _rejected(folder, stage):
 
 def test_failure_of_a_start_in_collision(small_results):
     summary = read_summary(small_results)
-    record = next(r for r in _rejected(small_results, "obstacles") if "collides" in r.reason)
+    record = next(
+        r
+        for r in _rejected(small_results, "obstacles")
+        if re.search(r"collides|hits ball", r.reason)
+    )
     scene = RobotScene(small_results, record.name, summary=summary)
     found = failure(scene, record)
     d, _, pair = scene.closest_pairs(found.q[None])
