@@ -300,8 +300,8 @@ class ObstaclesStage(PerCandidateStage):
             sets.append(configuration_set(checker, task, "goal", candidate.q_goal, rng))
         starts, goals = sets
         found: dict[str, Any] = {
-            "starts": [starts.tried, len(starts.valid)],
-            "goals": [goals.tried, len(goals.valid)],
+            "starts": [starts.tried, starts.pool],
+            "goals": [goals.tried, goals.pool],
         }
         for s in (starts, goals):
             if not s.valid:
@@ -320,6 +320,7 @@ class ObstaclesStage(PerCandidateStage):
         found["evaluations"] = checker.evaluations
         found["planner_states"] = plan.raw_states
         found["planning_evaluations"] = plan.planning
+        found["rounds"] = plan.rounds
         result = plan.result
         if not result.ok:
             edges = ", ".join(f"{k} {n}" for k, n in checker.edge_failures.most_common(3))

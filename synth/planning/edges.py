@@ -23,9 +23,9 @@ import numpy as np
 
 from synth.model.task import Task
 from synth.physics.collision import CollisionModel, Contact
-from synth.physics.path import JointPath
+from synth.physics.path import JointPath, cubic_blend
 from synth.physics.robot import Robot
-from synth.physics.torques import check_path, holds_payload
+from synth.physics.torques import check_path, describe_excess, holding_torques, holds_payload
 
 EDGE_STEP = 0.05
 """Largest joint step between the samples of an edge's check [rad | m]."""
@@ -41,8 +41,6 @@ def describe_state(robot: Robot, collisions: CollisionModel, task: Task, q: np.n
     if contact is not None:
         return contact.describe()
     if not holds_payload(robot, task, q):
-        from synth.physics.torques import describe_excess, holding_torques
-
         return describe_excess(robot, holding_torques(robot, task, q), "").rstrip()
     return ""
 
@@ -62,14 +60,92 @@ class EdgeChecker:
         self.evaluations = 0
         self.edge_failures: Counter[str] = Counter()
         self._edges: dict[bytes, bool] = {}
+        self._screens: dict[bytes, bool] = {}
+        self._states: dict[bytes, bool] = {}
+        self._why: dict[bytes, tuple[int, float] | None] = {}  # an invalid state's contact
+        self._kinds: dict[int, str] = {}  # a pair's failure kind
+        self._lower = robot.lower - 1e-9
+        self._upper = robot.upper + 1e-9
 
     def state_ok(self, q: np.ndarray) -> bool:
-        """Within limits, collision-free and holding the payload (one evaluation)."""
-        self.evaluations += 1
-        if not self.robot.within_limits(q):
+        """Within limits, collision-free and holding the payload (one evaluation; cached)."""
+        key = q.tobytes()
+        known = self._states.get(key)
+        if known is None:
+            self.evaluations += 1
+            known = self._states[key] = self._valid(q)
+        return known
+
+    def _valid(self, q: np.ndarray) -> bool:
+        if (q < self._lower).any() or (q > self._upper).any():  # as Robot.within_limits
             return False
-        d_world, _, d_own, _ = self.collisions.clearances(q)
-        return bool(min(d_world, d_own) > 0.0) and holds_payload(self.robot, self.task, q)
+        d_world, i_world, d_own, i_own = self.collisions.clearances(q)
+        if d_world <= 0.0 or d_own <= 0.0:  # the closest pair, as CollisionModel.first_contact
+            self._why[q.tobytes()] = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
+            return False
+        if not holds_payload(self.robot, self.task, q):
+            self._why[q.tobytes()] = None
+            return False
+        return True
+
+    def failure(self, q: np.ndarray) -> tuple[str, str]:
+        """(kind, reason) of an invalid state that :meth:`state_ok` refused, as
+        :func:`failure_kind` of :func:`describe_state` (without computing its distances
+        again)."""
+        key = q.tobytes()
+        if key not in self._why:
+            why = describe_state(self.robot, self.collisions, self.task, q)
+            return failure_kind(why), why
+        contact = self._why[key]
+        if contact is None:  # collision-free, overloaded
+            why = describe_excess(self.robot, holding_torques(self.robot, self.task, q), "")
+            return failure_kind(why.rstrip()), why.rstrip()
+        pair, clearance = contact
+        why = self.collisions.contact(pair, clearance).describe()
+        kind = self._kinds.get(pair)
+        if kind is None:
+            kind = self._kinds[pair] = failure_kind(why)
+        return kind, why
+
+    def screen_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """The lazy test of the cubic segment from a to b (cached, in either direction): every
+        SCREEN-th of its samples collision-free and holding the payload, or, once the segment
+        was certified, the certificate's answer. Necessary for :meth:`edge_ok`, not sufficient:
+        a path of screened edges is certified edge by edge before it counts."""
+        key = a.tobytes() + b.tobytes()
+        known = self._edges.get(key)
+        if known is None:
+            known = self._screens.get(key)
+        if known is None:
+            known = self._screen(a, b)
+            self._screens[key] = self._screens[b.tobytes() + a.tobytes()] = known
+        return known
+
+    def _screen(self, a: np.ndarray, b: np.ndarray) -> bool:
+        steps = max(2, math.ceil(float(np.abs(b - a).max(initial=0.0)) / EDGE_STEP))
+        m = max(2, steps // SCREEN)
+        s = cubic_blend(np.arange(1, m) / m)[:, None]
+        Q = a * (1.0 - s) + b * s  # JointPath.cubic(a, b).at(t), its interior samples
+        clearances = self.collisions.clearances
+        for q in Q:
+            self.evaluations += 1
+            d_world, i_world, d_own, i_own = clearances(q)
+            if d_world <= 0.0 or d_own <= 0.0:
+                self._count_contact(*((i_world, d_world) if d_world <= d_own else (i_own, d_own)))
+                return False
+        for q in Q:  # after the collisions: most rejected edges collide
+            if not holds_payload(self.robot, self.task, q):
+                self.edge_failures["overloaded"] += 1
+                return False
+        return True
+
+    def _count_contact(self, pair: int, clearance: float) -> None:
+        kind = self._kinds.get(pair)
+        if kind is None:
+            kind = self._kinds[pair] = failure_kind(
+                self.collisions.contact(pair, clearance).describe()
+            )
+        self.edge_failures[kind] += 1
 
     def edge_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
         """The cubic segment from a to b certified (cached, in either direction).
@@ -87,14 +163,8 @@ class EdgeChecker:
     def _check(self, segment: JointPath) -> bool:
         a, b = segment.waypoints
         steps = max(2, math.ceil(float(np.max(np.abs(b - a), initial=0.0)) / EDGE_STEP))
-        for q in segment.at(np.linspace(0.0, 1.0, max(2, steps // SCREEN) + 1)[1:-1]):
-            self.evaluations += 1
-            d_world, i_world, d_own, i_own = self.collisions.clearances(q)
-            if min(d_world, d_own) <= 0.0:
-                pair, d = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
-                contact = self.collisions.contact(pair, d)
-                self.edge_failures[failure_kind(contact.describe())] += 1
-                return False
+        if not self.screen_ok(a, b):
+            return False
         check = self.collisions.check_path(segment, 1.0 / steps)
         self.evaluations += check.samples
         if not check.free:
