@@ -229,9 +229,9 @@ class CollisionModel:
         pin.forwardKinematics(robot.model, robot.data, q)
         rotations, origins = chain.frames(q[:, None])
         n = len(self.bodies)
-        carrier = np.array([g.parentJoint - 1 for g in self._world.geometryObjects[:n]])
+        carrier = np.array([g.parentJoint - 1 for g in self._shapes])
         R_local, p_local = np.empty((n, 3, 3)), np.empty((n, 3))
-        for b, g in enumerate(self._world.geometryObjects[:n]):
+        for b, g in enumerate(self._shapes):
             pose = (robot.data.oMi[g.parentJoint] * g.placement).homogeneous
             R_c, p_c = np.eye(3), np.zeros(3)
             if carrier[b] >= 0:
@@ -368,11 +368,12 @@ class CollisionModel:
             ]
         )
         reach_out = np.concatenate([np.cumsum(hop[::-1])[::-1], [0.0]])  # sum_{k>=j} hop[k]
-        carrier = np.array([g.parentJoint for g in self._world.geometryObjects[: len(self.bodies)]])
+        shapes = self._shapes  # the bodies' geometry objects (reading the model's copies is slow)
+        carrier = np.array([g.parentJoint for g in shapes])
         extent = np.array(
             [
                 _farthest(g, b) + (travel[c - 1] if c > 0 else 0.0)
-                for g, b, c in zip(self._world.geometryObjects, self.bodies, carrier, strict=False)
+                for g, b, c in zip(shapes, self.bodies, carrier, strict=True)
             ]
         )
         # R[b, j] for q index j <= carrier[b] - 1: from joint j's origin to any point of b.
