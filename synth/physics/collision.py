@@ -33,6 +33,12 @@ is free when every pair's value at both ends is at least its ``delta / 2`` plus 
 stays above Coal's error, and the fine re-check's lower bounds stay positive): a cheap test
 on the closest pairs first, then pair by pair; intervals that fail are bisected until they
 pass, or until a sample is in contact.
+
+Along a path the values come from closed forms over all samples at once
+(:meth:`CollisionModel.values_along`, :meth:`CollisionModel.clearances_along`,
+:mod:`synth.physics.proximity`), with Coal for the samples those do not settle; one
+configuration at a time (:meth:`CollisionModel.clearances`, :meth:`CollisionModel.distances`)
+they come from Coal.
 """
 
 from __future__ import annotations
