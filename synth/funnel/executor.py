@@ -322,7 +322,11 @@ def in_flight(
                 unit = next(pending, None)
                 if unit is None:
                     break
-                future = submit(unit)
+                try:
+                    future = submit(unit)
+                except Exception as broken:  # the executor broke before this unit started
+                    yield from _finished(running)
+                    raise lost(broken) or broken from None
                 running[future], order[future] = unit, count
                 count += 1
             if not running:
