@@ -118,7 +118,6 @@ def task_bound(field: str, *, large_tolerance: bool = False) -> Bound | None:
 
 # --------------------------------------------------------------------------- whole tasks
 
-_RECORD_BYTES = 2_000  # parent memory per record: 520 B measured for reach records (870 B peak)
 _MODEL_BYTES = 300_000  # a cached robot per candidate: 130 kB RSS measured at 6 DOF
 _CACHED_MODELS = 2 * 1024  # robots the estimate allows in the workers' caches
 
@@ -188,9 +187,9 @@ def available_memory() -> int:
 def check_resources(task: Task, library: ModuleLibrary, total: int) -> None:
     """Refuse a run whose estimated memory exceeds what the machine has, before it starts.
 
-    The estimate (coarse, on the safe side): the parent keeps one record per composition
-    (``_RECORD_BYTES``); a worker holds a path's samples at the fine re-check (samples x DOF x
-    bodies x 16 doubles); the workers cache a robot per candidate they keep (allowed for
+    The estimate (coarse, on the safe side): records and pending candidates live in the
+    run's store on disk, not in memory, so it counts a path's samples at the fine re-check
+    (samples x DOF x bodies x 16 doubles) and the workers' cached robots (allowed for
     ``_CACHED_MODELS`` of them).
 
     Raises:
@@ -203,16 +202,11 @@ def check_resources(task: Task, library: ModuleLibrary, total: int) -> None:
             source,
             "dof.max",
             f"gives {count_text(total)} compositions with library {library.name!r}; synth "
-            f"runs at most {MAX_COMPOSITIONS} (about "
-            f"{MAX_COMPOSITIONS * _RECORD_BYTES / 2**30:.0f} GiB of records); lower dof.max",
+            f"runs at most {MAX_COMPOSITIONS}; lower dof.max",
         )
     dof = task.max_dof + 1
     samples = task.steps * task.planner.check_factor
-    estimate = (
-        total * _RECORD_BYTES
-        + samples * dof * (2 * dof + 2) * 16 * 8
-        + min(total, _CACHED_MODELS) * _MODEL_BYTES
-    )
+    estimate = samples * dof * (2 * dof + 2) * 16 * 8 + min(total, _CACHED_MODELS) * _MODEL_BYTES
     available = available_memory()
     if estimate > available:
         raise TaskError(
