@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import gc
+import weakref
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from synth.funnel import Candidate, Context, KinematicsStage, PathStage, ReachStage, StaticStage
+from synth.funnel.obstacles import collision_model
 from synth.model.composition import Enumeration, parse_composition
 from synth.model.task import Task, Waypoint
 from synth.physics.path import JointPath, sample_times
@@ -217,3 +220,25 @@ def test_static_relieves_an_overloaded_redundant_arm(library):
         tau = holding_torques(robot, task, relieved)
         assert np.all(np.abs(tau) <= robot.effort * (1 + 1e-9))
     assert verdict.candidate.data["static_relieved"] == 1
+
+
+def test_context_empties_the_caches_of_the_robots_it_drops(library):
+    """A dropped robot's cache refers back to it (collision model, torque certifier); the
+    context empties it, so the robot is freed at once, not when the cyclic collector runs."""
+    context = Context()
+    names = ["B-J1-L1-J1-L1-J1-L1-EE1", "B-J1-L1-J1-L1-J1-L1-EE2", "B-J1-L1-J1-L1-J1-L2-EE1"]
+    robots = [context.robot(_candidate(library, n).composition) for n in names]
+    for robot in robots:
+        collision_model(robot, Task.default())
+    refs = [weakref.ref(r) for r in robots]
+    kept = robots[2]
+    del robots, robot
+    gc.disable()
+    try:
+        context.forget([names[0]])
+        context.keep(1)
+        assert refs[0]() is None and refs[1]() is None
+        assert refs[2]() is kept and context.robot(kept.composition) is kept
+        assert kept.cache
+    finally:
+        gc.enable()

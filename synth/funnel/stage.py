@@ -83,12 +83,20 @@ class Context:
     def forget(self, names: Sequence[str]) -> None:
         """Drop the robots of rejected compositions."""
         for name in names:
-            self._robots.pop(name, None)
+            self._drop(name)
 
     def keep(self, count: int) -> None:
         """Drop all but the ``count`` robots used last (a bounded cache)."""
         for name in list(self._robots)[: max(0, len(self._robots) - count)]:
-            del self._robots[name]
+            self._drop(name)
+
+    def _drop(self, name: str) -> None:
+        """Forget a robot and empty its cache: what a stage keeps there (a collision model, a
+        torque certifier) refers back to the robot, and the cycle would hold the Pinocchio
+        models (some 3 MB at 7 DOF) until Python's cyclic collector happened to run."""
+        robot = self._robots.pop(name, None)
+        if robot is not None:
+            robot.cache.clear()
 
 
 class Stage(ABC):
