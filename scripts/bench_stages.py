@@ -53,7 +53,7 @@ def main() -> None:
     for block in range(args.offset, blocks, args.stride):
         first = block * BLOCK_SIZE + 1
         last = min(len(enumeration), first + BLOCK_SIZE - 1)
-        candidates = [Candidate(enumeration.at(k)) for k in range(first, last + 1)]
+        candidates = [Candidate(c) for c in enumeration.run(first, last)]
         for s, stage in enumerate(stages):
             if not candidates:
                 break

@@ -117,3 +117,14 @@ def test_count_equals_closed_form(tmp_path, joints, links, ees, zero_dof_ee, min
     assert all(min_dof <= c.dof <= max_dof for c in listed)
     for c in itertools.islice(listed, 0, None, 5):
         assert enumeration.at(c.index).name == c.name
+
+
+def test_a_run_of_indices_equals_at_across_lengths(library):
+    """``Enumeration.run`` steps from one index; it must give what ``at`` gives, also across
+    the change from one number of modules to the next and at the end."""
+    enumeration = Enumeration(library, 1, 6)
+    n = len(enumeration)
+    for first, last in [(1, 40), (100, 700), (3000, 4200), (n - 30, n), (n - 5, n + 10)]:
+        run = enumeration.run(first, last)
+        expected = [enumeration.at(k) for k in range(first, min(last, n) + 1)]
+        assert [(c.index, c.name) for c in run] == [(c.index, c.name) for c in expected]

@@ -104,6 +104,8 @@ def test_dynamic_programme_equals_brute_force(kit):
     assert list(counter) == brute
     for k, chain in enumerate(brute, start=1):
         assert counter.unrank(k) == chain
+        if k % 7 == 1 or k == len(brute):
+            assert list(counter.chains_from(k)) == brute[k - 1 :]
         assert counter.rank(counter.check([parts[i].name for i in chain])) == k
 
 

@@ -189,7 +189,7 @@ class Worker:
         if unit.stage == 0 and not unit.candidates:
             first = unit.block * self.block_size + 1
             last = min(len(self.enumeration), first + self.block_size - 1)
-            return [Candidate(self.enumeration.at(k)) for k in range(first, last + 1)]
+            return [Candidate(c) for c in self.enumeration.run(first, last)]
         return [
             Candidate(
                 self.enumeration.at(p.index),

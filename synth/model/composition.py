@@ -148,6 +148,15 @@ class Enumeration:
         """The composition with index k (1-based), computed without enumerating."""
         return Composition(index, self._modules(self._counter.unrank(index)))
 
+    def run(self, first: int, last: int) -> list[Composition]:
+        """The compositions with indices ``first`` to ``last`` (1-based, inclusive), in
+        order: one :meth:`at`, then a step per composition (about 10 times cheaper)."""
+        chains = self._counter.chains_from(first)
+        return [
+            Composition(k, self._modules(chain))
+            for k, chain in zip(range(first, last + 1), chains, strict=False)
+        ]
+
     def index_of(self, modules: Sequence[ModuleSpec]) -> int:
         """The enumeration index k of a module sequence, or 0 when it is not a composition
         of this enumeration (connectors, rules or DOF range)."""

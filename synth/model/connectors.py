@@ -329,6 +329,50 @@ class ChainCounter:
             return tuple(chosen)
         raise AssertionError("unreachable")  # pragma: no cover
 
+    def chains_from(self, index: int) -> Iterator[tuple[int, ...]]:
+        """The chains with 1-based indices ``index``, ``index + 1``, ... to the last, lazily:
+        :meth:`unrank` once, then a step to the next chain changes the last position that
+        has a further branch and takes the first branch after it (an odometer over the
+        cached branches; a few microseconds a chain instead of a bisection per position).
+
+        Raises:
+            CompositionError: ``index`` is outside 1 to :attr:`size`.
+        """
+        chain = list(self.unrank(index))
+        lengths = [n for n, count in self._lengths if count]
+        at = lengths.index(len(chain))
+        stack: list[_Branches] = []
+        ks: list[int] = []
+        state: State | None = None
+        for position, j in enumerate(chain):
+            branches = self._branch(state, len(chain) - 1 - position)
+            stack.append(branches)
+            ks.append(branches.picks.index(j))
+            state = branches.states[ks[-1]]
+        while True:
+            yield tuple(chain)
+            position = len(stack) - 1
+            while position >= 0 and ks[position] + 1 == len(stack[position].picks):
+                position -= 1
+            if position < 0:  # the last chain of this length: the first of the next
+                at += 1
+                if at == len(lengths):
+                    return
+                state, stack, ks, chain = None, [], [], [0] * lengths[at]
+            else:
+                ks[position] += 1
+                chain[position] = stack[position].picks[ks[position]]
+                if position == len(stack) - 1:
+                    continue
+                state = stack[position].states[ks[position]]
+                del stack[position + 1 :], ks[position + 1 :]
+            for after in range(len(stack), len(chain)):
+                branches = self._branch(state, len(chain) - 1 - after)
+                stack.append(branches)
+                ks.append(0)
+                chain[after] = branches.picks[0]
+                state = branches.states[0]
+
     def check(self, names: Sequence[str]) -> tuple[int, ...]:
         """The module positions of a chain given by module names, checked against the
         connectors and the rules.
