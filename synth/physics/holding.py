@@ -137,14 +137,27 @@ def null_walks(
     _, s, Vt = np.linalg.svd(J, full_matrices=True)
     null = np.ones((M, n), dtype=bool)
     null[:, :3] = s <= 1e-9 * np.maximum(1.0, s[:, :1])
-    z = np.array([r.standard_normal(n) for r in rngs]).reshape(M, n) * null
-    length = np.exp(np.array([r.uniform(np.log(step[0]), np.log(step[1])) for r in rngs]))
+    runs = _runs(rngs)  # each generator draws as it would column by column, in one call
+    z = np.concatenate([r.standard_normal((k, n)) for r, k in runs]).reshape(M, n) * null
+    low, high = np.log(step[0]), np.log(step[1])
+    length = np.exp(np.concatenate([r.uniform(low, high, k) for r, k in runs]).reshape(M))
     direction = np.einsum("mi,mij->mj", z, Vt).T  # (n, M)
     size = np.maximum(np.max(np.abs(direction), axis=0), 1e-300)
     moved = q + direction * (length / size)
     full = (batch.upper - batch.lower) >= FULL_TURN
     wrapped = (moved - batch.lower) % (2.0 * np.pi) + batch.lower
     return np.clip(np.where(full, wrapped, moved), batch.lower, batch.upper)
+
+
+def _runs(rngs: Sequence[np.random.Generator]) -> list[tuple[np.random.Generator, int]]:
+    """Consecutive columns that draw from the same generator: (generator, count), in order."""
+    runs: list[tuple[np.random.Generator, int]] = []
+    for r in rngs:
+        if runs and runs[-1][0] is r:
+            runs[-1] = (r, runs[-1][1] + 1)
+        else:
+            runs.append((r, 1))
+    return runs
 
 
 def search_holding_batch(
@@ -229,12 +242,22 @@ def _seeds(target: HoldingTarget, count: int) -> np.ndarray:
 
 def _elite(pool: list[tuple[float, np.ndarray]], count: int, separation: float) -> list[np.ndarray]:
     """The ``count`` least loaded configurations of a pool that differ from each other by more
-    than ``separation`` in some joint (sorts the pool)."""
+    than ``separation`` in some joint (sorts the pool): in order of load, each one farther than
+    ``separation`` from all chosen before it (compared a slice of 32 at a time)."""
     pool.sort(key=lambda e: e[0])
     chosen: list[np.ndarray] = []
-    for _, q in pool:
-        if all(np.max(np.abs(q - c)) > separation for c in chosen):
-            chosen.append(q)
+    for start in range(0, len(pool), 32):
+        if len(chosen) >= count:
+            break
+        Q = np.array([q for _, q in pool[start : start + 32]])
+        free = np.ones(len(Q), dtype=bool)
+        for c in chosen:
+            free &= np.max(np.abs(Q - c), axis=1) > separation
+        for k in np.flatnonzero(free):
+            if not free[k]:
+                continue
+            chosen.append(Q[k])
             if len(chosen) == count:
                 break
+            free[k:] &= np.max(np.abs(Q[k:] - Q[k]), axis=1) > separation
     return chosen
