@@ -16,6 +16,7 @@ from synth.io.scene import (
     ranked_survivors,
     stored_paths,
 )
+from synth.physics.path import JointPath
 
 
 def test_motion_matches_pinocchio_and_coal(small_results):
@@ -97,7 +98,7 @@ def test_failure_of_a_start_in_collision(small_results):
 
 
 def test_failure_of_a_path_into_the_ball(small_results):
-    """A record whose obstacle-free path ends in the ball shows the first contact on that
+    """A record whose obstacle-free path ends in the ball shows the deepest contact on that
     path, with the body at fault and the ball."""
     summary = read_summary(small_results)
     name = summary["survivors"][0]
@@ -120,9 +121,14 @@ def test_failure_of_a_path_into_the_ball(small_results):
         {"path_waypoints": [document["q_start"], into.tolist()]},
     )
     found = failure(scene, record)
-    assert "first contact" in found.what and found.obstacle == 0
+    assert "deepest contact" in found.what and found.obstacle == 0
     contact = scene.collisions.first_contact(found.q)
     assert contact is not None and contact.obstacle == 0
+    # No sample of the path (Coal, one configuration at a time) goes deeper.
+    dt = float(summary["task"]["dt"])
+    _, Q = JointPath(np.asarray(record.data["path_waypoints"])).sample(dt)
+    hits = [c.clearance for q in Q if (c := scene.collisions.first_contact(q)) is not None]
+    assert contact.clearance <= min(hits) + 1e-9
     assert [scene.bodies[i].label for i in found.highlight] == [contact.body]
 
 

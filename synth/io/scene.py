@@ -344,7 +344,7 @@ class Failure:
         stage: The stage that rejected it.
         reason: The record's reason.
         q: The configuration to show [rad | m].
-        what: What ``q`` is (e.g. ``the first contact on the obstacle-free path``).
+        what: What ``q`` is (e.g. ``the deepest contact on the obstacle-free path, t = 0.456``).
         highlight: Indices of the bodies at fault (colliding, or the overloaded joint).
         obstacle: Index of the obstacle involved, or None.
     """
@@ -360,7 +360,7 @@ class Failure:
 def failure(scene: RobotScene, record: Record) -> Failure:
     """The configuration that shows why ``record`` was rejected, and the bodies at fault.
 
-    obstacles: the first contact of the obstacle-free path (where the planners begin), or
+    obstacles: the deepest contact of the obstacle-free path (where the planners begin), or
     the colliding start/goal configuration; static: the least loaded IK solution with its
     most loaded joint; path: the first overloaded sample of the closest solution pair's cubic
     path; earlier stages: an IK solution, or the middle of the joint ranges.
@@ -373,10 +373,9 @@ def failure(scene: RobotScene, record: Record) -> Failure:
     if record.stage.startswith("obstacles"):
         configurations = []
         if "path_waypoints" in data:
-            path = JointPath(np.asarray(data["path_waypoints"], float))
-            check = collisions.check_path(path, float(scene.summary["task"]["dt"]))
-            if check.q is not None:
-                configurations.append((check.q, "the first contact on the obstacle-free path"))
+            deepest = _deepest_contact(scene, np.asarray(data["path_waypoints"], float))
+            if deepest is not None:
+                configurations.append(deepest)
         configurations += [(q, "a start IK solution") for q in starts]
         configurations += [(q, "a goal IK solution") for q in goals]
         for q, what in configurations:
@@ -398,6 +397,19 @@ def failure(scene: RobotScene, record: Record) -> Failure:
         )
     middle = np.clip((robot.lower + robot.upper) / 2, -np.pi, np.pi)
     return Failure(record.stage, record.reason, middle, "the middle of the joint ranges", (), None)
+
+
+def _deepest_contact(scene: RobotScene, waypoints: np.ndarray) -> tuple[np.ndarray, str] | None:
+    """The sample of the obstacle-free path (at the task's dt) where the collision model's
+    smallest value is lowest, when it is a contact (value <= 0 m): where the path goes
+    deepest into an obstacle or another body, which shows the fault more plainly than the
+    first, often grazing, contact."""
+    times, Q = JointPath(waypoints).sample(float(scene.summary["task"]["dt"]))
+    clearance = scene.collisions.closest_along(Q)
+    k = int(np.argmin(clearance))
+    if clearance[k] > 0.0:
+        return None
+    return Q[k], f"the deepest contact on the obstacle-free path, t = {times[k]:.3f}"
 
 
 def _contact_failure(scene: RobotScene, record: Record, q: np.ndarray, what: str) -> Failure:

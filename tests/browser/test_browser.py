@@ -319,9 +319,9 @@ def test_view_shows_a_rejection(browser, small_results, shots):
         time.sleep(0.7)
         shot = page.screenshot()
         _save(shots, "view_rejected.png", shot)
-        # The record is a grazing first contact (clearance -0.000 m): the link at fault is
-        # mostly inside the ball, so fewer of its pixels show than for a deep collision.
-        assert _red_pixels(shot) > 50, "the bodies at fault are not drawn in red"
+        # The view shows the deepest contact of the obstacle-free path (clearance -0.117 m
+        # here; 162 red pixels on this machine, 94 when it showed the grazing first contact).
+        assert _red_pixels(shot) > 120, "the bodies at fault are not drawn in red"
     finally:
         page.close()
         view.stop()
