@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 import pickle
 import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -117,3 +119,21 @@ def test_a_dying_worker_is_one_error_the_finished_work_kept_and_resumable(tmp_pa
     assert not any(129 <= r.index <= 192 for r in kept)  # the killed block is not decided
     result = synthesize(task, load_library(), workers=1, out=tmp_path, resume=True)
     assert len(result.records) == result.total == 516 and not result.interrupted
+
+
+def test_local_processes_import_the_stages_heavy_modules_before_forking():
+    """The static stage's scipy is imported in the parent, so forked workers share it."""
+    code = (
+        "import sys\n"
+        "from synth.funnel.executor import ProcessExecutor\n"
+        "from synth.funnel.synthesis import funnel_stages\n"
+        "from synth.model.library import load_library\n"
+        "from synth.model.task import Task\n"
+        "task = Task.default()\n"
+        "assert 'scipy.optimize' not in sys.modules\n"
+        "e = ProcessExecutor(task, load_library(None), funnel_stages(task), 2)\n"
+        "e.close()\n"
+        "print('scipy.optimize' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "True"

@@ -21,6 +21,7 @@ Pinocchio models.
 from __future__ import annotations
 
 import ctypes
+import importlib
 import io
 import multiprocessing
 import os
@@ -412,6 +413,9 @@ class ProcessExecutor(Executor):
         block_size: int = BLOCK_SIZE,
     ):
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        if method == "fork":  # imported once here, the forked workers share the pages
+            for name in sorted({m for stage in stages for m in stage.imports}):
+                importlib.import_module(name)
         self.workers = workers
         self.pool = ProcessPoolExecutor(
             workers,

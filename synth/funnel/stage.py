@@ -110,6 +110,8 @@ class Stage(ABC):
         batched: The stage vectorises over a batch, which is then always a fixed block of
             the enumeration (results do not depend on the number of workers).
         chunk: Candidates per unit of work for a stage that is not batched.
+        imports: Modules the stage imports when it first needs them (heavy ones); an
+            executor that forks its workers imports them before, so the workers share them.
     """
 
     name: str
@@ -117,6 +119,7 @@ class Stage(ABC):
     baseline: bool = False
     batched: bool = False
     chunk: int = 16
+    imports: tuple[str, ...] = ()
 
     @abstractmethod
     def evaluate(

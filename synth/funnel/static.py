@@ -288,6 +288,7 @@ class StaticStage(Stage):
     name = "static"
     chunk = 64
     title = "generation: static"
+    imports = ("scipy.optimize",)  # the minimax (0.7 s and 42 MB to import)
 
     def evaluate(
         self, candidates: Sequence[Candidate], task: Task, context: Context
