@@ -92,16 +92,20 @@ def test_a_composition_that_cannot_hold_the_payload_is_still_rejected(library, m
     assert kinematics.passed
     (verdict,) = StaticStage().evaluate([kinematics.candidate], task, context)
     assert not verdict.passed
+    if not module_gravity:  # joint 1's torque is the same everywhere: rejected before a search
+        assert verdict.reason == (
+            "static: no configuration at the start can hold the payload: joint 1 needs "
+            f"{1.25 * robot.effort[0]:.1f} N m > 80 N m wherever the chain reaches it within "
+            "its joint limits (joint 1's frame is fixed: the same in every configuration; "
+            "before any search)"
+        )
+        return
     assert verdict.reason.startswith(
         "static: no configuration found at the start that holds the payload after 8 kept IK "
         "solutions, "
     ), verdict.reason
     ratio = float(verdict.reason.rsplit("(ratio ", 1)[1].rstrip(")"))
     assert ratio >= 1.25 - 1e-3  # joint 1 alone needs 1.25 of its limit everywhere
-    if not module_gravity:  # the least loaded configuration is then limited by joint 1 alone
-        assert verdict.reason.endswith(
-            f"joint 1 needs {1.25 * robot.effort[0]:.1f} N m > 80 N m (ratio 1.250)"
-        )
 
 
 def test_batched_load_ratios_equal_pinocchio_torques(library):

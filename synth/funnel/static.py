@@ -30,6 +30,7 @@ from synth.model.targets import IKSettings, Target
 from synth.model.task import Task
 from synth.physics.holding import HoldingBudget, HoldingResult, HoldingTarget, search_holding_batch
 from synth.physics.ik import distinct, joint_variables, seed_rng, solve_from, verify
+from synth.physics.load_floor import beyond_floors
 from synth.physics.minimax import minimise_peak_ratio
 from synth.physics.robot import Robot
 from synth.physics.solutions import chain_of, search_solutions
@@ -39,6 +40,7 @@ from synth.physics.torques import (
     holding_torques,
     holds_payload,
     torque_ratio,
+    unit,
 )
 
 RELIEF_TRIES = 2
@@ -279,6 +281,45 @@ def search_holding_many(
     return out
 
 
+def _beyond_floors(
+    overloaded: list[int], robots: list[Robot], task: Task, label: str
+) -> dict[int, str]:
+    """Reasons for the overloaded candidates whose first or second joint cannot hold the
+    payload anywhere at the target (:mod:`synth.physics.load_floor`), without a search."""
+    if task.load_base[2] is not None or not overloaded:  # the modules' weight: not bounded
+        return {}
+    waypoint = task.start if label == "start" else task.goal
+    force, moment, _ = task.load_base
+    found = beyond_floors(
+        [chain_of(robots[i]) for i in overloaded],
+        [robots[i].effort for i in overloaded],
+        task.target(waypoint).position,
+        force,
+        moment,
+        waypoint.tolerance,
+    )
+    reasons = {}
+    for i, hit in zip(overloaded, found, strict=True):
+        if hit is not None:
+            j, floor = hit
+            u, limit = unit(robots[i], j), float(robots[i].effort[j])
+            digits = 1
+            while digits < 9 and f"{floor:.{digits}f}" == f"{limit:.{digits}f}":
+                digits += 1
+            how = (
+                "joint 1's frame is fixed: the same in every configuration"
+                if j == 0
+                else "a bound over joint 1's range"
+            )
+            reasons[i] = (
+                f"static: no configuration at the {label} can hold the payload: joint {j + 1} "
+                f"needs {'' if j == 0 else 'at least '}{floor:.{digits}f} {u} > {limit:g} {u} "
+                f"wherever the chain reaches it within its joint limits ({how}; before any "
+                "search)"
+            )
+    return reasons
+
+
 class StaticStage(Stage):
     """Keeps the IK solutions with |tau| <= tau_max at start and goal; needs one of each,
     searching the solution set of a target where none of the kept ones holds (batched over
@@ -312,6 +353,9 @@ class StaticStage(Stage):
                 margins[i][label] = min(peaks)
                 if not kept[i][label]:
                     overloaded.append(i)
+            for i, reason in _beyond_floors(overloaded, robots, task, label).items():
+                rejected[i] = reason
+            overloaded = [i for i in overloaded if i not in rejected]
             for i, search in zip(
                 overloaded, self._search(overloaded, candidates, robots, task, label), strict=True
             ):

@@ -201,3 +201,18 @@ class WorkspaceBounds:
         return np.maximum.reduce(
             [outside(rho, self.rho), outside(x[2], self.z), outside(r, self.r), box]
         )
+
+    def gaps(self, points: np.ndarray) -> np.ndarray:
+        """:meth:`gap` at K points per chain, points (3, K, M) in the base frame; (K, M)."""
+        R, p = self.R_base_joint, self.p_base_joint
+        x = np.einsum("jim,jkm->ikm", R, points) - np.einsum("jim,jm->im", R, p)[:, None]
+        rho, r = np.hypot(x[0], x[1]), np.sqrt((x * x).sum(axis=0))
+
+        def outside(v: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+            return np.maximum(np.maximum(bounds[0][None] - v, v - bounds[1][None]), 0.0)
+
+        lo, hi = self.box[0][:, None], self.box[1][:, None]
+        box = np.sqrt((np.maximum(np.maximum(lo - x, x - hi), 0.0) ** 2).sum(axis=0))
+        return np.maximum.reduce(
+            [outside(rho, self.rho), outside(x[2], self.z), outside(r, self.r), box]
+        )
