@@ -48,3 +48,15 @@ def test_pinocchio_fk_equals_yourdfpy_fk(library):
             q = rng.uniform(robot.lower, robot.upper)
             expected = yourdfpy_tcp(robot.urdf, names, q)
             assert np.allclose(robot.tcp_pose(q), expected, atol=1e-10), composition.name
+
+
+def test_the_model_without_shapes_equals_the_whole_urdfs(library):
+    """Robots are built from the URDF without visual and collision elements: Pinocchio's
+    model (joints, limits, inertias, frames, names) equals the whole URDF's."""
+    for composition in random_compositions(library, 25, seed=8, min_dof=1, max_dof=7):
+        robot = Robot.from_composition(composition)
+        whole = pin.buildModelFromXML(assemble_urdf(composition))
+        assert robot.model == whole
+        assert robot.urdf == assemble_urdf(composition)
+        assert "<collision>" not in assemble_urdf(composition, shapes=False)
+        assert "<visual>" not in assemble_urdf(composition, shapes=False)

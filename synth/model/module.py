@@ -208,9 +208,18 @@ class ModuleSpec:
             T = T @ axis_transform(joint.type, joint.axis, value) @ segment
         return T
 
-    def urdf(self, prefix: str) -> str:
-        """The fragment's URDF elements with ``${prefix}`` replaced."""
-        return self.template.replace(PREFIX, prefix)
+    def urdf(self, prefix: str, *, shapes: bool = True) -> str:
+        """The fragment's URDF elements with ``${prefix}`` replaced; without ``shapes``, with
+        no ``<visual>`` or ``<collision>`` elements (what a kinematic model reads)."""
+        return (self.template if shapes else self._kinematic_template).replace(PREFIX, prefix)
+
+    @cached_property
+    def _kinematic_template(self) -> str:
+        """:attr:`template` without the links' visual and collision elements."""
+        root = etree.fromstring(f"<fragment>{self.template}</fragment>")
+        for element in root.findall("link/visual") + root.findall("link/collision"):
+            element.getparent().remove(element)
+        return "\n".join(_strip(etree.tostring(e, encoding="unicode")) for e in root)
 
 
 # --------------------------------------------------------------------------- parsing

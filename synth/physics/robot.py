@@ -67,7 +67,8 @@ class Robot:
 
     Attributes:
         composition: The composition, when built from one.
-        urdf: The URDF text the model was built from.
+        urdf: The URDF text of the robot (for a composition, with its visual and collision
+            elements; the model is built from the same text without them).
         model: The ``pin.Model``.
         data: A ``pin.Data`` owned by this robot (not thread-safe).
         nq: Number of joint positions (the DOF).
@@ -79,9 +80,12 @@ class Robot:
         bodies: The collision cylinders, base to end effector.
     """
 
-    def __init__(self, urdf: str, composition: Composition | None = None):
+    def __init__(self, urdf: str, composition: Composition | None = None, *, shapes: bool = True):
+        """``shapes``: False when ``urdf`` is the composition's without visual and collision
+        elements (quicker to parse, the same model); :attr:`urdf` then assembles the whole
+        one when first read."""
         self.composition = composition
-        self.urdf = urdf
+        self._urdf = urdf if shapes or composition is None else None
         try:
             with _quiet_stderr():
                 self.model = pin.buildModelFromXML(urdf)
@@ -112,8 +116,17 @@ class Robot:
 
     @classmethod
     def from_composition(cls, composition: Composition) -> Robot:
-        """Assemble the composition's URDF and build its model."""
-        return cls(assemble_urdf(composition), composition)
+        """Build the composition's model (from its URDF without the visual and collision
+        elements, which the model does not read: 0.6 of the time)."""
+        return cls(assemble_urdf(composition, shapes=False), composition, shapes=False)
+
+    @property
+    def urdf(self) -> str:
+        """The URDF text of the robot (for a composition, the whole one)."""
+        if self._urdf is None:
+            assert self.composition is not None
+            self._urdf = assemble_urdf(self.composition)
+        return self._urdf
 
     def _bodies(self) -> tuple[BodyShape, ...]:
         assert self.composition is not None
