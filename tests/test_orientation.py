@@ -38,7 +38,7 @@ def test_a_composition_that_fails_only_the_orientation(library):
         angles.append(float(np.linalg.norm(rotvec)))
     # The reason's number: the smallest turn of the screen's position solutions (the kept
     # ones among them), well beyond the tolerance.
-    off = float(re.search(r"turned ([0-9.]+) rad or more", oriented.reason).group(1))
+    off = float(re.search(r"the least turned of them ([0-9.]+) rad", oriented.reason).group(1))
     assert task.goal.orientation_tolerance < off <= min(angles) + 5e-4
     # A second search, far wider (the Pinocchio solver from 128 random seeds), finds none.
     seeds = draw_seeds(robot.lower, robot.upper, 128, np.random.default_rng(7))

@@ -23,7 +23,7 @@ from synth.model.costs import DEFAULT_OBJECTIVE, Objective, parse_objective
 from synth.model.files import MAX_TASK_BYTES, read_utf8
 from synth.model.limits import MAX_NAME, MAX_OBSTACLES, check_task, task_bound
 from synth.model.shapes import SHAPES, Box, Capsule, Cylinder, Floor, Shape, Sphere
-from synth.model.targets import IKSettings, Target
+from synth.model.targets import FREE, IKSettings, OrientationTolerance, Target
 from synth.model.transforms import rpy_matrix, transform
 
 Planner = Literal["proposed", "rrt", "cascade", "both"]
@@ -39,13 +39,15 @@ class Waypoint:
         position: [m], shape (3,).
         rpy: TCP orientation [rad] (URDF roll-pitch-yaw), or None for position only.
         tolerance: Largest position error accepted [m].
-        orientation_tolerance: Largest orientation error accepted [rad].
+        orientation_tolerance: Largest orientation error accepted: the angle [rad], or the
+            largest component of the rotation vector of R_goal^T R_tcp about each of the
+            goal's axes [rad] (at least pi: that axis is free).
     """
 
     position: tuple[float, float, float]
     rpy: tuple[float, float, float] | None = None
     tolerance: float = 1e-4
-    orientation_tolerance: float = 1e-3
+    orientation_tolerance: OrientationTolerance = 1e-3
 
 
 @dataclass(frozen=True)
@@ -361,6 +363,33 @@ class _Parser:
         x, y, z = (self.number(v, f"{name}[{i}]") for i, v in enumerate(value))
         return (x, y, z)
 
+    def orientation_tolerance(self, value: Any, name: str) -> OrientationTolerance:
+        """An angle [rad], or three per-axis components [rad] in the goal's frame: each
+        within the angle's bound, or at least pi (that axis free, up to 2 pi)."""
+        if isinstance(value, tuple):  # a default already parsed
+            value = list(value)
+        if not isinstance(value, list):
+            return self.number(value, name, positive=True)
+        if len(value) != 3:
+            raise self.fail(
+                name,
+                f"must be a number (the angle [rad]) or a list of 3 numbers (the largest "
+                f"rotation error about the goal's x, y, z [rad]), got {_short(value)}",
+            )
+        bound = task_bound(name, large_tolerance=self.large_tolerance)
+        parts = []
+        for i, v in enumerate(value):
+            component = self.number(v, f"{name}[{i}]", positive=True, maximum=2 * math.pi)
+            if bound is not None and component < FREE and bound.problem(component):
+                hint = "" if self.large_tolerance else " (ik.large_tolerance = true: up to pi)"
+                raise self.fail(
+                    f"{name}[{i}]",
+                    f"must be in [{bound.low:g}, {bound.high:g}] rad or >= pi (a free axis), "
+                    f"got {component:g}{hint}",
+                )
+            parts.append(component)
+        return (parts[0], parts[1], parts[2])
+
     def waypoint(self, data: Any, name: str, ik: IKSettings) -> Waypoint:
         t = self.table(
             data, name, {"position", "rpy", "tolerance", "orientation_tolerance"}, {"position"}
@@ -372,10 +401,9 @@ class _Parser:
             tolerance=self.number(
                 t.get("tolerance", ik.tolerance), f"{name}.tolerance", positive=True
             ),
-            orientation_tolerance=self.number(
+            orientation_tolerance=self.orientation_tolerance(
                 t.get("orientation_tolerance", ik.orientation_tolerance),
                 f"{name}.orientation_tolerance",
-                positive=True,
             ),
         )
 
@@ -446,10 +474,9 @@ class _Parser:
             tolerance=self.number(
                 ikt.get("tolerance", defaults.tolerance), "ik.tolerance", positive=True
             ),
-            orientation_tolerance=self.number(
+            orientation_tolerance=self.orientation_tolerance(
                 ikt.get("orientation_tolerance", defaults.orientation_tolerance),
                 "ik.orientation_tolerance",
-                positive=True,
             ),
             seeds=self.integer(ikt.get("seeds", defaults.seeds), "ik.seeds", 1),
             max_iterations=self.integer(

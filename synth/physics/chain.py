@@ -171,6 +171,29 @@ class ChainBatch:
             _, _, R, p = self._step(i, q[i], R, p)
         return p, origins, axes
 
+    def pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """FK of every chain with the TCP's rotation (as :meth:`forward`).
+
+        Returns:
+            R_tcp (3, 3, M), p_tcp (3, M), joint origins (n, 3, M), joint axes (n, 3, M), all in
+            the base frame.
+        """
+        n, M = self.n, q.shape[1]
+        R = np.broadcast_to(self.R[0], (3, 3, M)).copy()
+        p = np.broadcast_to(self.p[0], (3, M)).copy()
+        origins = np.empty((n, 3, M))
+        axes = np.empty((n, 3, M))
+        for i in range(n):
+            origins[i] = p
+            axes[i] = R[:, 2]
+            _, _, R, p = self._step(i, q[i], R, p)
+        return R, p, origins, axes
+
+    def angular_jacobian(self, axes: np.ndarray) -> np.ndarray:
+        """Angular velocity columns d omega / d q_i (base frame), shape (n, 3, M): a revolute
+        joint's axis, zero for a prismatic one (``axes`` from :meth:`forward` or :meth:`pose`)."""
+        return np.where(self.prismatic[:, None, :], 0.0, axes)
+
     @functools.cached_property
     def _kinds(self) -> tuple[np.ndarray, np.ndarray]:
         """(1.0 for revolute joints, 1.0 for prismatic ones), (n, M) each."""

@@ -3,7 +3,8 @@
 One algorithm, two implementations:
 
 * :func:`solve_batch` runs many chains and seeds at once on :class:`~synth.physics.chain.ChainBatch`
-  (the kinematics stage's screen over thousands of compositions);
+  (the kinematics stage's screen over thousands of compositions), and :func:`solve_batch_pose`
+  the same with the orientation rows, for targets with an orientation;
 * :func:`solve` runs one :class:`~synth.physics.robot.Robot` through Pinocchio (the avoidance
   planner, the RRT, refinement and the exhaustive reference search).
 
@@ -12,8 +13,12 @@ through ``q = c + h sin(u)`` with ``c``, ``h`` the middle and half-range of its 
 iterate lies within the limits without clipping; a revolute joint with a full turn of range
 is wrapped into its range. The step is Levenberg-Marquardt with Sugihara's damping
 ``lambda = 0.1 |e|^2 + 1e-4`` (``du = J^T (J J^T + lambda I)^-1 e``), capped in size. A seed
-stops on success (position error <= tolerance [m], orientation error <= its tolerance [rad]) or
-when its error has not improved by 1 % in ``patience`` iterations (a local minimum).
+stops on success (position error <= tolerance [m], the orientation test of
+:func:`synth.model.targets.orientation_within` passed) or when its error has not improved by 1 %
+in ``patience`` iterations (a local minimum). For a target with an orientation the error has
+three more rows, the goal-frame rotation error's residual with its exact Jacobian
+(:mod:`synth.physics.orientation`: a free axis is not driven, a loose one only beyond half its
+tolerance); both implementations use the same rows.
 """
 
 from __future__ import annotations
@@ -24,8 +29,9 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from synth.model.targets import IKSettings, Target
+from synth.model.targets import IKSettings, Target, orientation_error, orientation_within
 from synth.physics.chain import ChainBatch
+from synth.physics.orientation import error_jacobian, residual
 from synth.physics.robot import Robot
 
 FULL_TURN = 2.0 * np.pi - 1e-9
@@ -160,19 +166,98 @@ def solve_batch(
     return q, best, best <= settings.tolerance
 
 
+def solve_batch_pose(
+    batch: ChainBatch, target: Target, q0: np.ndarray, settings: IKSettings
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Position and orientation IK for every chain of a batch from its seed (the 6-D screen).
+
+    The step solves ``[J_pos; J_rot] du = [e_pos; -r]`` by damped least squares, with r the
+    orientation residual of the target's tolerance and J_rot its Jacobian
+    (:mod:`synth.physics.orientation`, the rows it drops zeroed).
+
+    Args:
+        batch: M chains.
+        target: The target in the base frame; without a rotation this is :func:`solve_batch`.
+        q0: Seeds, shape (n, M), within the limits.
+        settings: Tolerances (position [m], orientation), iteration cap and patience.
+
+    Returns:
+        q (n, M) the best iterate of each seed, its position error (M,) [m], its orientation
+        error (3, M) [rad] (rotation vector of R_goal^T R_tcp; zeros without a rotation), and
+        converged (M,) whether both pass.
+    """
+    if target.rotation is None:
+        q, err, ok = solve_batch(batch, target.position, q0, settings)
+        return q, err, np.zeros((3, batch.size)), ok
+    M = batch.size
+    R_goal = np.asarray(target.rotation, dtype=float)
+    p_goal = np.asarray(target.position, dtype=float).reshape(3, 1)
+    tol = settings.orientation_tolerance
+    var = _Variables(batch.lower, batch.upper)
+    u = var.to_u(q0)
+    best_u, best = u.copy(), np.full(M, np.inf)
+    best_pos, best_rot = np.full(M, np.inf), np.zeros((3, M))
+    stall = np.zeros(M, dtype=np.int64)
+    active = np.arange(M)
+    sub, sub_var = batch, var
+    for _ in range(settings.max_iterations):
+        ua = u[:, active]
+        R_tcp, p_tcp, origins, axes = sub.pose(sub_var.to_q(ua))
+        e_pos = p_goal - p_tcp
+        pos = np.sqrt((e_pos * e_pos).sum(axis=0))
+        e_rot = orientation_error(R_goal, R_tcp)
+        r, rows = residual(e_rot, tol)
+        done = (pos <= settings.tolerance) & orientation_within(e_rot, tol)
+        score = np.where(done, -1.0, pos + np.sqrt((r * r).sum(axis=0)))
+        better = score < best[active]
+        improved = score < best[active] * (1.0 - _IMPROVEMENT)
+        best_u[:, active] = np.where(better, ua, best_u[:, active])
+        best_pos[active] = np.where(better, pos, best_pos[active])
+        best_rot[:, active] = np.where(better, e_rot, best_rot[:, active])
+        best[active] = np.where(better, score, best[active])
+        stall[active] = np.where(improved, 0, stall[active] + 1)
+        keep = ~done & (stall[active] < settings.patience)
+        if not keep.any():
+            break
+        if not keep.all():
+            active = active[keep]
+            sub = sub.take(keep)
+            sub_var = _Variables(sub.lower, sub.upper)
+            e_pos, e_rot, r, rows = e_pos[:, keep], e_rot[:, keep], r[:, keep], rows[:, keep]
+            p_tcp, origins, axes, ua = (
+                p_tcp[:, keep],
+                origins[..., keep],
+                axes[..., keep],
+                ua[:, keep],
+            )
+        scale = sub_var.dq_du(ua)[:, None, :]
+        J_pos = sub.jacobian(p_tcp, origins, axes) * scale  # (n, 3, m)
+        J_ang = sub.angular_jacobian(axes).transpose(1, 0, 2)  # (3, n, m)
+        J_rot = error_jacobian(e_rot, R_goal, J_ang).transpose(1, 0, 2) * rows[None] * scale
+        J = np.concatenate([J_pos, J_rot], axis=1)  # (n, 6, m)
+        rhs = np.concatenate([e_pos, -r])  # (6, m)
+        A = np.einsum("nim,njm->mij", J, J)
+        A += (_DAMPING * (rhs * rhs).sum(axis=0) + _BIAS)[:, None, None] * np.eye(6)
+        y = np.linalg.solve(A, rhs.T[..., None])[..., 0].T  # (6, m)
+        du = np.einsum("nim,im->nm", J, y)
+        u[:, active] = sub_var.wrap(ua + _cap(du, axis=0))
+    ok = best < 0.0
+    return var.to_q(best_u), best_pos, best_rot, ok
+
+
 # ------------------------------------------------------------------ one robot (Pinocchio)
 
 
-def _error(robot: Robot, q: np.ndarray, target: Target) -> tuple[np.ndarray, float, float]:
-    """(error vector, position error [m], orientation error [rad]) at q; FK left in data."""
+def _error(robot: Robot, q: np.ndarray, target: Target) -> tuple[float, np.ndarray]:
+    """(position error [m], orientation error (3,) [rad], zeros without a rotation) at q by
+    Pinocchio's FK; the orientation error is the rotation vector of R_goal^T R_tcp."""
     pin.forwardKinematics(robot.model, robot.data, q)
     oMf = pin.updateFramePlacement(robot.model, robot.data, robot.tcp_frame)
     e_pos = target.position - oMf.translation
     pos = float(np.sqrt(e_pos @ e_pos))
     if target.rotation is None:
-        return e_pos, pos, 0.0
-    e_rot = pin.log3(target.rotation @ oMf.rotation.T)
-    return np.concatenate([e_pos, e_rot]), pos, float(np.sqrt(e_rot @ e_rot))
+        return pos, np.zeros(3)
+    return pos, orientation_error(target.rotation, oMf.rotation)
 
 
 def joint_variables(robot: Robot) -> _Variables:
@@ -207,33 +292,40 @@ def solve_from(
     """IK of one robot from one seed (Pinocchio FK and Jacobian).
 
     Returns:
-        (q, position error [m], orientation error [rad], success) of the best iterate.
+        (q, position error [m], orientation error [rad] (the angle), success) of the best
+        iterate.
     """
     model, data, tcp = robot.model, robot.data, robot.tcp_frame
     var = joint_variables(robot)
     q = np.clip(np.asarray(q0, dtype=float), robot.lower, robot.upper)
     u = var.to_u(q)
     rows = 3 if target.rotation is None else 6
+    tol = settings.orientation_tolerance
     best: tuple[np.ndarray, float, float] = (q, np.inf, np.inf)
-    best_score, stall = np.inf, 0
+    best_score, stall, ok = np.inf, 0, False
     for _ in range(settings.max_iterations):
         q = var.to_q(u)
         J = pin.computeFrameJacobian(model, data, q, tcp, pin.LOCAL_WORLD_ALIGNED)  # and FK
         oMf = data.oMf[tcp]
         e = target.position - oMf.translation
         pos = float(np.sqrt(e @ e))
-        rot = 0.0
+        rot, done = 0.0, pos <= settings.tolerance
         if target.rotation is not None:
-            e_rot = pin.log3(target.rotation @ oMf.rotation.T)
+            e_rot = orientation_error(target.rotation, oMf.rotation)
+            r, kept = residual(e_rot, tol)
             rot = float(np.sqrt(e_rot @ e_rot))
-            e = np.concatenate([e, e_rot])
-        score = pos + rot
+            done = done and bool(orientation_within(e_rot, tol))
+            J_rot = error_jacobian(e_rot, target.rotation, J[3:]) * kept[:, None]
+            J = np.vstack([J[:3], J_rot])
+            e = np.concatenate([e, -r])
+        score = -1.0 if done else pos + float(np.sqrt(e[3:] @ e[3:]))
         if score < best_score:
             stall = 0 if score < best_score * (1.0 - _IMPROVEMENT) else stall + 1
             best_score, best = score, (q, pos, rot)
         else:
             stall += 1
-        if pos <= settings.tolerance and rot <= settings.orientation_tolerance:
+        if done:
+            ok = True
             break
         if stall >= settings.patience:
             break
@@ -243,7 +335,6 @@ def solve_from(
         du = J.T @ (_solve3(A, e) if rows == 3 else np.linalg.solve(A, e))
         u = var.wrap(u + _cap(du, axis=0))
     q, pos, rot = best
-    ok = pos <= settings.tolerance and rot <= settings.orientation_tolerance
     return q, pos, rot, ok
 
 
@@ -291,11 +382,18 @@ def solve(
 
 
 def verify(robot: Robot, target: Target, q: np.ndarray, settings: IKSettings) -> tuple[bool, float]:
-    """Independent check of a solution by Pinocchio FK: (ok, position error [m])."""
-    _, pos, rot = _error(robot, np.asarray(q, dtype=float), target)
+    """Independent check of a solution by Pinocchio FK: (ok, position error [m]); ok when the
+    position error is within the tolerance, the orientation passes the orientation test
+    (:func:`synth.model.targets.orientation_within`) and q is within the limits."""
+    pos, rot = _error(robot, np.asarray(q, dtype=float), target)
     ok = (
         pos <= settings.tolerance
-        and rot <= settings.orientation_tolerance
+        and bool(orientation_within(rot, settings.orientation_tolerance))
         and robot.within_limits(q)
     )
     return ok, pos
+
+
+def orientation_of(robot: Robot, target: Target, q: np.ndarray) -> np.ndarray:
+    """The orientation error (3,) [rad] of q at an oriented target (Pinocchio FK)."""
+    return _error(robot, np.asarray(q, dtype=float), target)[1]
