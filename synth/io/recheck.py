@@ -7,7 +7,9 @@ yourdfpy's at the start and goal); the torques come from the geometric Jacobian 
 kinematics, the limits and efforts from the URDF, and the clearances of the URDF's own
 collision cylinders (and the payload's sphere at the TCP) from closed-form distances (see
 :func:`_clearance`; Coal only proposes directions for a separating-axis bound between two
-cylinders).
+cylinders). The orientation at an oriented waypoint is yourdfpy's TCP rotation put through the
+same test as the IK's (:func:`synth.model.targets.orientation_within`, plain numpy: the angle,
+or per-axis components in the goal's frame).
 """
 
 from __future__ import annotations
@@ -24,6 +26,13 @@ import numpy as np
 from synth.exceptions import ResultsError
 from synth.io.results import SURVIVORS, read_summary
 from synth.model.shapes import Box, Cylinder, Shape, Sphere, shape_from_dict
+from synth.model.targets import (
+    OrientationTolerance,
+    describe_error,
+    describe_tolerance,
+    orientation_error,
+    orientation_within,
+)
 from synth.physics.distances import cylinder_support, point_cylinder, separation_bound
 from synth.physics.path import JointPath, sample_times
 
@@ -199,13 +208,13 @@ def recheck_path(
         fk_error = max(fk_error, error)
         if error > wp["tolerance"] * (1 + 1e-6):
             problems.append(f"the TCP misses the {label_wp} by {error:.2e} m")
-        if wp.get("rpy") is not None:  # the angle of R_goal R_tcp^T
-            R = (T_wb @ T)[:3, :3]
-            cosine = (np.trace(_rpy(wp["rpy"]) @ R.T) - 1.0) / 2.0
-            turn = float(np.arccos(np.clip(cosine, -1.0, 1.0)))
-            if turn > wp["orientation_tolerance"] * (1 + 1e-6):
+        if wp.get("rpy") is not None:  # the rotation vector of R_goal^T R_tcp, the IK's test
+            turn = orientation_error(_rpy(wp["rpy"]), (T_wb @ T)[:3, :3])
+            tolerance = _orientation_tolerance(wp["orientation_tolerance"])
+            if not orientation_within(turn, tolerance, slack=1e-6):
                 problems.append(
-                    f"the TCP is turned {turn:.2e} rad from the {label_wp}'s orientation"
+                    f"the TCP is turned {describe_error(turn, tolerance)} from the {label_wp}'s "
+                    f"orientation (tolerance {describe_tolerance(tolerance)})"
                 )
         # yourdfpy drops joint angles of a few 1e-9 rad, hence the 1e-6 m (not 1e-12).
         if np.abs(T - ours[k]).max() > 1e-6:
@@ -265,6 +274,14 @@ def _beyond(kin: UrdfKinematics, joint: str) -> set[str]:
     return {
         name for name in kin.links if name == child or any(j.name == joint for j in kin.chain(name))
     }
+
+
+def _orientation_tolerance(value: float | list[float]) -> OrientationTolerance:
+    """A waypoint's orientation tolerance as ``summary.json`` has it: a number or 3 numbers."""
+    if isinstance(value, list):
+        x, y, z = (float(v) for v in value)
+        return (x, y, z)
+    return float(value)
 
 
 def _rpy(rpy: list[float]) -> np.ndarray:
