@@ -305,3 +305,28 @@ def test_a_free_yaw_goal_passes_kinematics_where_the_angle_fails(library):
     for q in axes.candidate.q_goal:
         assert verify(robot, target, q, free.ik_settings(free.goal))[0]
         assert not verify(robot, target, q, task.ik_settings(task.goal))[0]
+
+
+def test_the_recheck_applies_the_same_test(library):
+    """``synth check``'s re-check of a path ending at a free-yaw solution: no orientation problem
+    under the per-axis tolerance, the turn named under the angle."""
+    from synth.funnel import Candidate, Context, KinematicsStage
+    from synth.funnel.synthesis import task_dict
+    from synth.io.recheck import recheck_path
+    from synth.model.assembly import assemble_urdf
+    from synth.model.composition import parse_composition
+
+    composition = parse_composition("B-J1-L1-J1-L1-J1-L1-J1-L1-J1-L1-EE2", library)
+    task = Task.built_in("pick-place")
+    free = replace(task, goal=replace(task.goal, orientation_tolerance=FREE_YAW))
+    (verdict,) = KinematicsStage().evaluate([Candidate(composition)], free, Context())
+    path = np.array([verdict.candidate.q_start[0], verdict.candidate.q_goal[0]])
+    urdf, kinds = assemble_urdf(composition), [m.kind for m in composition.modules]
+
+    def turned(t: Task) -> list[str]:
+        report = recheck_path(urdf, kinds, path, task_dict(t), t.dt, composition.name, "path")
+        return [p for p in report.problems if "orientation" in p]
+
+    assert turned(free) == []
+    (problem,) = turned(task)
+    assert "from the goal's orientation (tolerance 0.001 rad)" in problem

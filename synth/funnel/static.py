@@ -23,13 +23,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from synth.funnel.stage import Candidate, Context, Stage, Verdict
 from synth.model.targets import IKSettings, Target
 from synth.model.task import Task
 from synth.physics.holding import HoldingBudget, HoldingResult, HoldingTarget, search_holding_batch
-from synth.physics.ik import distinct, joint_variables, seed_rng, solve_from, verify
+from synth.physics.ik import distinct, joint_variables, pose_rows, seed_rng, solve_from, verify
 from synth.physics.minimax import minimise_peak_ratio
 from synth.physics.robot import Robot
 from synth.physics.solutions import chain_of, search_solutions
@@ -87,14 +86,14 @@ def relieve(
         gradient = np.array(
             [(_load(robot, task, q + e)[0] - smooth) / e[j] for j, e in enumerate(np.diag(eps))]
         )
-        J = robot.jacobian(q)[:rows]
+        J = pose_rows(robot, target, settings, q)[1]  # a free axis's row is zero: it may turn
         N = np.eye(robot.nq) - J.T @ np.linalg.solve(J @ J.T + 1e-9 * np.eye(rows), J)
         direction = -N @ gradient
         size = float(np.max(np.abs(direction)))
         if size < 1e-12:
             break
         for alpha in (step, step / 4, step / 16):
-            moved = _back_on_target(robot, target, var.wrap(q + alpha * direction / size), rows)
+            moved = _back_on_target(robot, target, settings, var.wrap(q + alpha * direction / size))
             s, p = _load(robot, task, moved)
             if s < smooth:
                 stalled = stalled + 1 if s > smooth * (1.0 - 1e-3) else 0
@@ -111,16 +110,14 @@ def relieve(
     return q if ok and holds and verify(robot, target, q, settings)[0] else None
 
 
-def _back_on_target(robot: Robot, target: Target, q: np.ndarray, rows: int) -> np.ndarray:
-    """Two Gauss-Newton steps towards the target (a null-space step drifts to second order),
-    clipped into the limits."""
+def _back_on_target(
+    robot: Robot, target: Target, settings: IKSettings, q: np.ndarray
+) -> np.ndarray:
+    """Two Gauss-Newton steps towards the target on the IK's rows (a null-space step drifts
+    to second order; a free orientation axis is not driven), clipped into the limits."""
     for _ in range(2):
-        J = robot.jacobian(q)[:rows]
-        pose = robot.tcp_pose(q)
-        e = target.position - pose[:3, 3]
-        if rows == 6:
-            assert target.rotation is not None
-            e = np.concatenate([e, pin.log3(target.rotation @ pose[:3, :3].T)])
+        e, J = pose_rows(robot, target, settings, q)
+        rows = len(e)
         q = np.clip(
             q + J.T @ np.linalg.solve(J @ J.T + 1e-9 * np.eye(rows), e), robot.lower, robot.upper
         )

@@ -338,6 +338,29 @@ def solve_from(
     return q, pos, rot, ok
 
 
+def pose_rows(
+    robot: Robot, target: Target, settings: IKSettings, q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The IK's error and Jacobian at q (Pinocchio): e = [p_goal - p_tcp; -r] and
+    J = [J_pos; J_rot] (3 or 6 rows, dropped orientation rows zero), so that a Gauss-Newton
+    step ``J du = e`` moves towards the target as :func:`solve_from` does."""
+    J = pin.computeFrameJacobian(
+        robot.model,
+        robot.data,
+        np.asarray(q, dtype=float),
+        robot.tcp_frame,
+        pin.LOCAL_WORLD_ALIGNED,
+    )
+    oMf = robot.data.oMf[robot.tcp_frame]
+    e = target.position - oMf.translation
+    if target.rotation is None:
+        return e, J[:3]
+    e_rot = orientation_error(target.rotation, oMf.rotation)
+    r, kept = residual(e_rot, settings.orientation_tolerance)
+    J_rot = error_jacobian(e_rot, target.rotation, J[3:]) * kept[:, None]
+    return np.concatenate([e, -r]), np.vstack([J[:3], J_rot])
+
+
 def distinct(solutions: list[np.ndarray], q: np.ndarray, atol: float = 1e-3) -> bool:
     """True when q differs from every solution by more than atol (inf-norm)."""
     if not solutions:

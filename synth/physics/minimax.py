@@ -6,8 +6,12 @@ torque function gives) subject to the TCP on the target and q within its limits:
 
     minimise t  over (q, t)
     subject to  t - tau_i(q) / tau_max_i >= 0,  t + tau_i(q) / tau_max_i >= 0,
-                p_tcp(q) - p_target = 0  (and the orientation error, for 6-D targets),
-                lower <= q <= upper.
+                p_tcp(q) - p_target = 0,
+                e(q) = 0  (an angle tolerance)  or  tol_k / 2 -+ e_k(q) >= 0  (per axis),
+                lower <= q <= upper,
+
+with e the goal-frame orientation error of 6-D targets (:mod:`synth.physics.orientation`; a
+free axis has no constraint).
 
 scipy's SLSQP solves it from q0 (torque gradients by central differences, the TCP constraint's
 Jacobian from Pinocchio). The result is then brought to the IK tolerance with
@@ -19,10 +23,10 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-import pinocchio as pin
 
-from synth.model.targets import IKSettings, Target
+from synth.model.targets import FREE, IKSettings, Target, orientation_error, per_axis
 from synth.physics.ik import solve_from
+from synth.physics.orientation import error_jacobian
 from synth.physics.robot import Robot
 
 Torques = Callable[[np.ndarray], np.ndarray]
@@ -60,17 +64,38 @@ def minimise_peak_ratio(
             columns.append((ratios(q + e) - ratios(q - e)) / (2 * h))
         return np.array(columns).T  # (n joints' ratios, n variables)
 
+    tol = settings.orientation_tolerance
+    axes = per_axis(tol) and rows == 6
+    bounded = np.asarray(tol, dtype=float) < FREE if axes else np.ones(3, dtype=bool)
+
+    def orientation(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The goal-frame error (3,) and its Jacobian (3, n + 1)."""
+        assert target.rotation is not None
+        e = orientation_error(target.rotation, robot.tcp_pose(x[:n])[:3, :3])
+        J = error_jacobian(e, target.rotation, robot.jacobian(x[:n])[3:])
+        return e, np.hstack([J, np.zeros((3, 1))])
+
     def pose_error(x: np.ndarray) -> np.ndarray:
-        T = robot.tcp_pose(x[:n])
-        e = T[:3, 3] - target.position
-        if rows == 6:
-            assert target.rotation is not None
-            e = np.concatenate([e, pin.log3(T[:3, :3] @ target.rotation.T)])
+        e = robot.tcp_pose(x[:n])[:3, 3] - target.position
+        if rows == 6 and not axes:
+            e = np.concatenate([e, orientation(x)[0]])
         return e
 
     def pose_jacobian(x: np.ndarray) -> np.ndarray:
-        J = robot.jacobian(x[:n])[:rows]
-        return np.hstack([J, np.zeros((rows, 1))])
+        J = np.hstack([robot.jacobian(x[:n])[:3], np.zeros((3, 1))])
+        if rows == 6 and not axes:
+            J = np.vstack([J, orientation(x)[1]])
+        return J
+
+    half = np.asarray(tol, dtype=float)[bounded] / 2.0 if axes else np.empty(0)
+
+    def turn(x: np.ndarray) -> np.ndarray:
+        e = orientation(x)[0][bounded]
+        return np.concatenate([half - e, half + e])
+
+    def turn_jacobian(x: np.ndarray) -> np.ndarray:
+        J = orientation(x)[1][bounded]
+        return np.vstack([-J, J])
 
     def load(x: np.ndarray) -> np.ndarray:
         r = ratios(x[:n])
@@ -95,7 +120,8 @@ def minimise_peak_ratio(
         constraints=[
             {"type": "eq", "fun": pose_error, "jac": pose_jacobian},
             {"type": "ineq", "fun": load, "jac": load_jacobian},
-        ],
+        ]
+        + ([{"type": "ineq", "fun": turn, "jac": turn_jacobian}] if axes and len(half) else []),
         options={"maxiter": iterations, "ftol": 1e-10},
     )
     q, _, _, ok = solve_from(

@@ -15,8 +15,9 @@ sampler here:
    confirms it (:func:`synth.physics.ik.verify`: error within the tolerance, within the joint
    limits) and it passes the caller's ``accept`` predicate (collision-free, payload held, ...).
 
-The screen is position-only; a target with an orientation is polished with the Pinocchio solver
-(:func:`synth.physics.ik.solve_from`) on the full 6-D error, and its walks use the 6-row Jacobian.
+A target with an orientation goes on from the position screen to the 6-D screen
+(:func:`synth.physics.ik.solve_batch_pose`, the same test as Pinocchio's check), and its walks
+use the 6-row Jacobian (so they keep the TCP's orientation, also about a free axis).
 Everything random comes from the caller's generator (e.g. :func:`synth.physics.ik.seed_rng` of the
 composition), so the same call returns the same set.
 """
@@ -32,7 +33,7 @@ import numpy.typing as npt
 
 from synth.model.targets import IKSettings, Target
 from synth.physics.chain import ChainBatch, ChainSpec
-from synth.physics.ik import draw_seeds, joint_variables, solve_batch, solve_from, verify
+from synth.physics.ik import draw_seeds, joint_variables, solve_batch, solve_batch_pose, verify
 from synth.physics.robot import Robot
 
 Accept = Callable[[np.ndarray], bool]
@@ -195,22 +196,19 @@ def _project(
 ) -> tuple[list[np.ndarray], float]:
     """IK from every start (k, nq): (converged configurations, smallest position error [m]).
 
-    Position targets run batched on the chain; targets with an orientation are then polished
-    one by one with the Pinocchio solver on the 6-D error.
+    Runs batched on the chain; a target with an orientation then goes through the 6-D screen
+    (:func:`synth.physics.ik.solve_batch_pose`) from each start's position solution (or the
+    start, where the position screen did not converge), the closest first.
     """
     batch = ChainBatch.stack([chain], len(q0))
     q, err, ok = solve_batch(batch, target.position, q0.T, settings)
     best = float(err.min())
     if target.rotation is None:
         return [q[:, i].copy() for i in np.flatnonzero(ok)], best
-    polished = []
-    for i in np.argsort(err, kind="stable"):
-        start = q[:, i] if ok[i] else q0[i]
-        qi, pos, _, success = solve_from(robot, target, start, settings)
-        best = min(best, pos)
-        if success:
-            polished.append(qi)
-    return polished, best
+    order = np.argsort(err, kind="stable")
+    starts = np.where(ok[None], q, q0.T)[:, order]
+    q6, pos, _, ok6 = solve_batch_pose(batch, target, starts, settings)
+    return [q6[:, i].copy() for i in np.flatnonzero(ok6)], min(best, float(pos.min()))
 
 
 def _walk(
