@@ -24,7 +24,7 @@ from synth.model.targets import (
 )
 from synth.model.task import Task
 from synth.physics.chain import ChainBatch, ChainSpec
-from synth.physics.ik import draw_seeds, solve, solve_batch_pose, verify
+from synth.physics.ik import draw_seeds, pose_rows, solve, solve_batch_pose, verify
 from synth.physics.orientation import error_jacobian, left_jacobian_inverse, residual
 from synth.physics.robot import Robot
 from tests.utils import random_compositions
@@ -111,6 +111,31 @@ def test_error_jacobian_of_chains_by_finite_differences(library):
             minus = orientation_error(R_goal, batch.pose((q - dq)[:, None])[0])[:, 0]
             numeric[:, j] = (plus - minus) / (2 * h)
         assert np.abs(J - numeric).max() < 1e-6, composition.name
+
+
+def test_pose_rows_by_finite_differences(library):
+    """The Pinocchio solver's rows: J is d(p_tcp, e)/dq (e = -the orientation rows' error), a
+    free axis's row zero."""
+    rng = np.random.default_rng(11)
+    h = 1e-6
+    (composition,) = random_compositions(library, 1, seed=12, min_dof=5)
+    robot = Robot.from_composition(composition)
+    q = rng.uniform(robot.lower, robot.upper)
+    target = Target(np.zeros(3), Rotation.random(random_state=13).as_matrix())
+    angle = IKSettings(orientation_tolerance=EPS)
+    _, J = pose_rows(robot, target, angle, q)
+    numeric = np.empty_like(J)
+    for j in range(robot.nq):
+        dq = np.zeros(robot.nq)
+        dq[j] = h
+        plus, minus = (
+            pose_rows(robot, target, angle, q + dq)[0],
+            pose_rows(robot, target, angle, q - dq)[0],
+        )
+        numeric[:, j] = -(plus - minus) / (2 * h)  # e = target - f(q): J = -de/dq
+    assert np.abs(J - numeric).max() < 1e-6
+    _, J_free = pose_rows(robot, target, IKSettings(orientation_tolerance=(EPS, EPS, 4.0)), q)
+    assert np.all(J_free[5] == 0.0)
 
 
 def test_the_orientation_test_in_both_forms():
