@@ -17,23 +17,15 @@ screen's iterates and the same seeds; Pinocchio's check applies the same orienta
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
+from synth.funnel.oriented import Turn, misturned_reason, screen_oriented
 from synth.funnel.stage import Candidate, Context, Stage, Verdict
-from synth.model.targets import (
-    IKSettings,
-    OrientationTolerance,
-    Target,
-    describe_error,
-    describe_tolerance,
-    orientation_error,
-    per_axis,
-)
+from synth.model.targets import IKSettings, Target
 from synth.model.task import Task
 from synth.physics.chain import ChainBatch, ChainSpec
-from synth.physics.ik import distinct, draw_seeds, seed_rng, solve_batch, solve_batch_pose, verify
+from synth.physics.ik import distinct, draw_seeds, seed_rng, solve_batch, verify
 from synth.physics.robot import Robot
 from synth.physics.workspace import WorkspaceBounds
 
@@ -108,14 +100,19 @@ class KinematicsStage(Stage):
         # The screen: the goal only for the candidates that reach the start.
         converged: dict[str, dict[int, list[np.ndarray]]] = {}
         closest: dict[str, dict[int, float]] = {}
-        turned: dict[str, dict[int, _Turn]] = {}
+        turned: dict[str, dict[int, Turn]] = {}
         alive = np.arange(len(group))
         for label in labels:
             waypoint = task.start if label == "start" else task.goal
             target, settings = task.target(waypoint), task.ik_settings(waypoint)
             columns = (alive[:, None] * S + np.arange(S)).ravel()
             sub = batch if len(alive) == len(group) else batch.take(columns)
-            q, err, ok = solve_batch(sub, target.position, seeds[label][:, columns], settings)
+            q, err, ok = solve_batch(
+                sub,
+                target.position,
+                seeds[label][:, columns],
+                settings,
+            )
             err, ok = err.reshape(-1, S), ok.reshape(-1, S)
             converged[label] = {
                 int(g): [q[:, row * S + s] for s in np.flatnonzero(ok[row])]
@@ -123,11 +120,9 @@ class KinematicsStage(Stage):
                 if ok[row].any()
             }
             closest[label] = {int(g): float(err[row].min()) for row, g in enumerate(alive)}
-            if target.rotation is not None and converged[label]:
-                hit = np.array(sorted(converged[label]), dtype=int)
-                rows = np.flatnonzero(np.isin(alive, hit))
-                converged[label], turned[label] = self._oriented(
-                    sub, q, ok, rows, hit, seeds[label], target, settings, S
+            if target.rotation is not None and converged[label]:  # position and orientation
+                converged[label], turned[label] = screen_oriented(
+                    sub, q, ok, alive, sorted(converged[label]), seeds[label], target, settings
                 )
             alive = np.array(sorted(converged[label]), dtype=int)
         # The check: each solution on the composition's URDF, through Pinocchio.
@@ -138,7 +133,8 @@ class KinematicsStage(Stage):
                 reached = len(converged["start"].get(g, ())) if failed == "goal" else None
                 turn = turned.get(failed, {}).get(g)
                 if turn is not None:
-                    reason = self._misturned(failed, task, turn, S)
+                    wp = task.start if failed == "start" else task.goal
+                    reason = misturned_reason(failed, wp, turn, S)
                 else:
                     reason = self._unreachable(failed, task, closest[failed][g], S, reached)
                 verdicts.append(Verdict(False, reason, c))
@@ -161,52 +157,6 @@ class KinematicsStage(Stage):
                     )
                 )
         return verdicts
-
-    @staticmethod
-    def _oriented(
-        batch: ChainBatch,
-        q: np.ndarray,
-        ok: np.ndarray,
-        rows: np.ndarray,
-        reached: np.ndarray,
-        seeds: np.ndarray,
-        target: Target,
-        settings: IKSettings,
-        S: int,
-    ) -> tuple[dict[int, list[np.ndarray]], dict[int, _Turn]]:
-        """The 6-D screen of the candidates ``reached`` (rows ``rows`` of the position screen's
-        batch): from each seed's position iterate and from the seed itself (2 S starts).
-
-        Returns:
-            (converged 6-D solutions by candidate, and for the others what the reason says:
-            the position solutions' least turn from the target and the 6-D screen's best).
-        """
-        columns = (rows[:, None] * S + np.arange(S)).ravel()
-        sub = batch.take(columns)
-        starts = seeds[:, (reached[:, None] * S + np.arange(S)).ravel()]
-        n = q.shape[0]
-        doubled = sub.take((np.arange(len(rows))[:, None] * S + np.arange(2 * S) % S).ravel())
-        Q0 = np.concatenate(
-            [q[:, columns].reshape(n, -1, S), starts.reshape(n, -1, S)], axis=2
-        ).reshape(n, -1)
-        q6, pos, rot, ok6 = solve_batch_pose(doubled, target, Q0, settings)
-        ok6, pos = ok6.reshape(-1, 2 * S), pos.reshape(-1, 2 * S)
-        rot = rot.reshape(3, -1, 2 * S)
-        assert target.rotation is not None
-        R_tcp = sub.pose(q[:, columns])[0]
-        turn = orientation_error(target.rotation, R_tcp).reshape(3, -1, S)
-        solutions: dict[int, list[np.ndarray]] = {}
-        misses: dict[int, _Turn] = {}
-        tol = settings.orientation_tolerance
-        for k, (row, g) in enumerate(zip(rows, reached, strict=True)):
-            if ok6[k].any():
-                solutions[int(g)] = [q6[:, k * 2 * S + s] for s in np.flatnonzero(ok6[k])]
-                continue
-            at = np.flatnonzero(ok[row])
-            least = at[int(np.argmin(_excess(turn[:, k, at], tol)))]
-            best = int(np.argmin(pos[k] + _excess(rot[:, k], tol)))
-            misses[int(g)] = _Turn(len(at), turn[:, k, least], float(pos[k, best]), rot[:, k, best])
-        return solutions, misses
 
     @staticmethod
     def _verified(
@@ -246,45 +196,3 @@ class KinematicsStage(Stage):
             f"kinematics: no IK solution at the {label} passes the check on the URDF ({check}): "
             f"{converged} of {seeds} seeds reach it in the screen, none is confirmed"
         )
-
-    @staticmethod
-    def _misturned(label: str, task: Task, turn: _Turn, seeds: int) -> str:
-        """The reason for an oriented target whose position is reached but no screened
-        solution meets its orientation: how far the position solutions are turned from it,
-        and how close the position and orientation screen came."""
-        wp = task.start if label == "start" else task.goal
-        tol = wp.orientation_tolerance
-        return (
-            f"kinematics: no IK solution at the {label} meets its orientation within the joint "
-            f"limits: {turn.reached} of {seeds} seeds reach its position, the least turned of "
-            f"them {describe_error(turn.turn, tol)} from the {label}'s orientation "
-            f"(tolerance {describe_tolerance(tol)}); the best of {2 * seeds} starts of the "
-            f"position and orientation screen ends {turn.position:.4f} m away (tolerance "
-            f"{wp.tolerance:g} m), turned {describe_error(turn.rotation, tol)}"
-        )
-
-
-@dataclass(frozen=True)
-class _Turn:
-    """Why an oriented target's screen failed where its position was reached.
-
-    Attributes:
-        reached: Seeds whose position screen converged.
-        turn: The orientation error (3,) [rad] of the least turned position solution.
-        position: The position error [m] of the 6-D screen's best iterate.
-        rotation: Its orientation error (3,) [rad].
-    """
-
-    reached: int
-    turn: np.ndarray
-    position: float
-    rotation: np.ndarray
-
-
-def _excess(error: np.ndarray, tolerance: OrientationTolerance) -> np.ndarray:
-    """How far orientation errors (3, k) [rad] exceed the tolerance [rad]: the angle's excess
-    for an angle tolerance, the largest component's excess for three (0 when within)."""
-    if not per_axis(tolerance):
-        return np.maximum(np.sqrt((error * error).sum(axis=0)) - float(tolerance), 0.0)  # type: ignore[arg-type]
-    tol = np.asarray(tolerance, dtype=float)[:, None]
-    return np.max(np.maximum(np.abs(error) - tol, 0.0), axis=0)
