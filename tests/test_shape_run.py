@@ -141,12 +141,16 @@ def test_the_recheck_checks_an_oriented_goal(folder):
     robot.update_cfg(dict(zip(joints, waypoints[-1], strict=True)))
     R = robot.get_transform("tcp", robot.base_link)[:3, :3]  # base = world here
     dt = task["dt"] / task["planner"]["check_factor"]
-    for turn, ok in ((0.0, True), (0.01, False)):
+    for turn, tolerance, ok in (
+        (0.0, 1e-3, True),
+        (0.01, 1e-3, False),
+        (0.01, [0.02, 1e-3, 1e-3], True),
+    ):
         changed = copy.deepcopy(task)
         rpy = Rotation.from_matrix(R @ Rotation.from_rotvec([turn, 0, 0]).as_matrix())
         changed["goal"]["rpy"] = [float(v) for v in rpy.as_euler("xyz")]  # URDF rpy
-        changed["goal"]["orientation_tolerance"] = 1e-3
+        changed["goal"]["orientation_tolerance"] = tolerance  # per axis: 0.02 about x
         report = recheck_path(urdf, kinds, waypoints, changed, dt, name, "path")
         assert report.ok == ok, report.problems
         if not ok:
-            assert "turned 1.00e-02 rad from the goal's orientation" in " ".join(report.problems)
+            assert "turned 0.01 rad from the goal's orientation" in " ".join(report.problems)
