@@ -154,3 +154,39 @@ def test_the_recheck_checks_an_oriented_goal(folder):
         assert report.ok == ok, report.problems
         if not ok:
             assert "turned 0.01 rad from the goal's orientation" in " ".join(report.problems)
+
+
+def test_the_integrity_check_tests_the_ik_solutions_orientation(folder):
+    """The stored IK solutions at an oriented goal: within the angle when the goal is the TCP's
+    own orientation, named when it is turned 0.01 rad about x, within a per-axis bound of 0.02
+    about x (the same test as the IK's)."""
+    import io
+
+    import yourdfpy
+    from scipy.spatial.transform import Rotation
+
+    from synth.io.integrity import _ik_problems
+
+    task, name, urdf, _, _ = _survivor(folder)
+    document = json.loads((folder / "survivors" / f"{name}.json").read_text(encoding="utf-8"))
+    q_goal = np.asarray(document["ik_solutions"]["goal"], dtype=float)[:1]
+    document = {"ik_solutions": {"start": document["ik_solutions"]["start"][:1], "goal": q_goal}}
+    record = {"q_start": document["ik_solutions"]["start"], "q_goal": q_goal}
+    robot = yourdfpy.URDF.load(io.StringIO(urdf), load_meshes=False)
+    robot.update_cfg(dict(zip(robot.actuated_joint_names, q_goal[0], strict=True)))
+    R = robot.get_transform("tcp", robot.base_link)[:3, :3]  # base = world here
+    for turn, tolerance, ok in (
+        (0.0, 1e-3, True),
+        (0.01, 1e-3, False),
+        (0.01, [0.02, 1e-3, 1e-3], True),
+    ):
+        changed = copy.deepcopy(task)
+        rpy = Rotation.from_matrix(R @ Rotation.from_rotvec([turn, 0, 0]).as_matrix())
+        changed["goal"]["rpy"] = [float(v) for v in rpy.as_euler("xyz")]
+        changed["goal"]["orientation_tolerance"] = tolerance
+        problems = _ik_problems(folder, name, name, document, record, changed, None)
+        assert (problems == []) == ok, problems
+        if not ok:
+            assert (
+                "ik_solutions.goal[0]: turned 0.01 rad from the goal's orientation" in problems[0]
+            )

@@ -38,6 +38,12 @@ from synth.io.results import (
     read_summary,
 )
 from synth.model.library import ModuleLibrary
+from synth.model.targets import (
+    describe_error,
+    describe_tolerance,
+    orientation_error,
+    orientation_within,
+)
 from synth.physics.path import JointPath, sample_times
 
 SAMPLE_TOLERANCE = 1e-9  # [rad | m]: JSON keeps doubles exactly; this allows reformatting
@@ -236,13 +242,26 @@ def _ik_problems(
             continue
         if np.any(lower - 1e-9 > Q) or np.any(upper + 1e-9 < Q):
             problems.append(f"{where}: {field}: a solution leaves the URDF's joint limits")
-        tcp = np.einsum("ij,mjk->mik", T_wb, kin.frames(Q)["tcp"])[:, :3, 3]
-        error = np.linalg.norm(tcp - np.asarray(task[label]["position"], dtype=float), axis=1)
+        T = np.einsum("ij,mjk->mik", T_wb, kin.frames(Q)["tcp"])
+        error = np.linalg.norm(
+            T[:, :3, 3] - np.asarray(task[label]["position"], dtype=float), axis=1
+        )
         worst = int(np.argmax(error))
         if error[worst] > float(task[label]["tolerance"]) * (1 + 1e-6):
             problems.append(
                 f"{where}: {field}[{worst}]: misses the {label} by {error[worst]:.3g} m"
             )
+        if task[label].get("rpy") is not None:  # the IK's orientation test
+            tolerance = task[label]["orientation_tolerance"]
+            tolerance = tuple(tolerance) if isinstance(tolerance, list) else float(tolerance)
+            turn = orientation_error(_rpy(task[label]["rpy"]), T[:, :3, :3].transpose(1, 2, 0))
+            off = np.flatnonzero(~orientation_within(turn, tolerance, slack=1e-6))
+            if len(off):
+                k = int(off[0])
+                problems.append(
+                    f"{where}: {field}[{k}]: turned {describe_error(turn[:, k], tolerance)} from "
+                    f"the {label}'s orientation (tolerance {describe_tolerance(tolerance)})"
+                )
     return problems
 
 
