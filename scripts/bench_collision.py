@@ -21,12 +21,12 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from synth.funnel.obstacles import collision_model
 from synth.model.composition import parse_composition
 from synth.model.library import load_library
 from synth.model.task import Task
 from synth.physics.collision import REFINE, SELF_MARGIN
 from synth.physics.distances import point_cylinder, separation_bound
+from synth.physics.problem import Problem
 from synth.physics.robot import Robot
 
 
@@ -113,7 +113,7 @@ def call_cost(rng: np.random.Generator) -> None:
         print(f"coal.distance {label}: {_per_call(a, b, rng):.2f} us a call")
     name = "B-J1-L1-J1-L1-J1-L1-J1-L3-J2-L3-EE2"
     robot = Robot.from_composition(parse_composition(name, load_library()))
-    model = collision_model(robot, Task.default())
+    model = Problem.of(robot, Task.default()).collisions
     Q = np.array([rng.uniform(robot.lower, robot.upper) for _ in range(2000)])
     pairs = len(model._exact.collisionPairs)
     for label, geometry in (("cylinders", model._exact), ("capsules", model._own)):

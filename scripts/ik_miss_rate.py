@@ -25,7 +25,7 @@ from synth.model.library import load_library
 from synth.model.task import Task
 from synth.physics.ik import draw_seeds, solve
 from synth.physics.robot import Robot
-from synth.physics.torques import holds_payload
+from synth.physics.torques import Load, holds_payload
 
 
 def main() -> None:
@@ -109,7 +109,7 @@ def main() -> None:
                     seeds=seeds,
                     max_solutions=args.seeds,
                 )
-                if not any(holds_payload(robot, task, q) for q in solutions):
+                if not any(holds_payload(robot, Load.of(task), q) for q in solutions):
                     both = False
                     break
             if both:

@@ -11,14 +11,15 @@ import numpy as np
 import pytest
 
 from synth.exceptions import MissingDependencyError
-from synth.funnel.obstacles import ObstaclesStage, collision_model, verify_path
+from synth.funnel.obstacles import ObstaclesStage, verify_path
 from synth.funnel.path import PathStage
 from synth.funnel.stage import Candidate, Context
 from synth.model.composition import parse_composition
 from synth.model.task import Sphere, Task, Waypoint
 from synth.physics.path import JointPath
+from synth.physics.problem import Problem
 from synth.physics.robot import Robot
-from synth.physics.torques import check_path, holds_payload
+from synth.physics.torques import Load, check_path, holds_payload
 from synth.planning.edges import EdgeChecker
 from synth.planning.goals import configuration_set, spread
 from synth.planning.ompl import plan_between
@@ -71,10 +72,12 @@ def test_cascade_solves_a_link_collision_the_proposed_planner_rejects(library):
     assert not np.array_equal(path.waypoints, [Q_START, Q_GOAL])  # not the blocked cubic
     for q, p in ((path.waypoints[0], task.start), (path.waypoints[-1], task.goal)):
         assert np.linalg.norm(robot.tcp_position(q) - np.array(p.position)) <= 1e-4
-    collisions = collision_model(robot, task)
+    collisions = Problem.of(robot, task).collisions
     assert not collisions.check_path(JointPath.cubic(Q_START, Q_GOAL), task.dt).free
     # certified: the fine re-check (raises on a violation) and the model at 50x the samples
-    assert verify_path(robot, collisions, task, path)["min_clearance"] > 0
+    assert (
+        verify_path(Problem.of(robot, task).with_collisions(collisions), path)["min_clearance"] > 0
+    )
     _, Q = path.sample(task.dt / 50)
     assert collisions.closest_along(Q).min() > 0
 
@@ -83,7 +86,7 @@ def test_goal_set_replaces_kept_solutions_that_all_collide(library):
     robot, _, _ = _scene(library, [])
     link = robot.link_segments(Q_GOAL)[2].mean(axis=0)  # the kept goal solution's last link
     robot, task, candidate = _scene(library, [Sphere(tuple(link), 0.05, "block")])
-    collisions = collision_model(robot, task)
+    collisions = Problem.of(robot, task).collisions
     assert collisions.first_contact(Q_GOAL) is not None  # the only kept goal solution collides
     verdict = _evaluate(task, candidate)
     assert verdict.passed, verdict.reason
@@ -156,9 +159,11 @@ def test_path_stage_searches_more_solutions_when_every_kept_pair_fails(library):
     peak load is 3.3 times its ends'): the stage finds other start and goal solutions."""
     robot, task, candidate = _scene(library, [])
     task = replace(task, force=(0.0, 64.0, 0.0))
-    kept = check_path(robot, task, JointPath.cubic(Q_START, Q_GOAL), task.dt)
+    kept = check_path(robot, Load.of(task), JointPath.cubic(Q_START, Q_GOAL), task.dt)
     assert not kept[0] and "needs" in kept[1]
-    assert holds_payload(robot, task, Q_START) and holds_payload(robot, task, Q_GOAL)
+    assert holds_payload(robot, Load.of(task), Q_START) and holds_payload(
+        robot, Load.of(task), Q_GOAL
+    )
     verdict = PathStage().evaluate([candidate], task, Context())[0]
     assert verdict.passed, verdict.reason
     found = verdict.candidate
@@ -166,8 +171,8 @@ def test_path_stage_searches_more_solutions_when_every_kept_pair_fails(library):
     assert found.data["path_searched"] == [len(found.q_start) - 1, len(found.q_goal) - 1]
     for q, p in ((found.path.waypoints[0], task.start), (found.path.waypoints[-1], task.goal)):
         assert np.linalg.norm(robot.tcp_position(q) - np.array(p.position)) <= 1e-4
-        assert holds_payload(robot, task, q)
-    assert check_path(robot, task, found.path, task.dt / 10)[0]
+        assert holds_payload(robot, Load.of(task), q)
+    assert check_path(robot, Load.of(task), found.path, task.dt / 10)[0]
 
 
 def test_bitstar_can_follow_in_the_cascade(library):
@@ -177,8 +182,13 @@ def test_bitstar_can_follow_in_the_cascade(library):
     assert verdict.passed, verdict.reason
     found = verdict.candidate.data["obstacles"]
     assert found["solved_by"] == "bitstar" and found["order"] == ["proposed", "bitstar"]
-    collisions = collision_model(robot, task)
-    assert verify_path(robot, collisions, task, verdict.candidate.path)["min_clearance"] > 0
+    collisions = Problem.of(robot, task).collisions
+    assert (
+        verify_path(Problem.of(robot, task).with_collisions(collisions), verdict.candidate.path)[
+            "min_clearance"
+        ]
+        > 0
+    )
 
 
 def test_spread_covers_every_cluster():
@@ -202,7 +212,7 @@ def test_lazy_planning_replans_around_an_edge_the_certificate_rejects(library):
     marked invalid and the next round goes around it; every edge of the result is certified."""
     robot, _, _ = _scene(library, [])
     robot, task, _ = _scene(library, [_post(robot)])
-    collisions = collision_model(robot, task)
+    collisions = Problem.of(robot, task).collisions
 
     class Refusing(EdgeChecker):
         """Refuses (as if uncertified) the first edge ever certified."""
@@ -216,16 +226,16 @@ def test_lazy_planning_replans_around_an_edge_the_certificate_rejects(library):
                 return False
             return super()._check(segment)
 
-    checker = Refusing(robot, collisions, task)
+    checker = Refusing(Problem.of(robot, task).with_collisions(collisions))
     rng = np.random.default_rng(5)
-    starts = configuration_set(checker, task, "start", (Q_START,), rng).valid
-    goals = configuration_set(checker, task, "goal", (Q_GOAL,), rng).valid
+    starts = configuration_set(checker, checker.problem.start, (Q_START,), rng).valid
+    goals = configuration_set(checker, checker.problem.goal, (Q_GOAL,), rng).valid
     plan = plan_between(
         checker, list(starts), list(goals), planner="rrtconnect", budget=20000, seed=7
     )
     assert plan.result.ok and plan.rounds >= 2
     waypoints = plan.result.path.waypoints
-    fresh = EdgeChecker(robot, collisions, task)
+    fresh = EdgeChecker(Problem.of(robot, task).with_collisions(collisions))
     assert all(fresh.edge_ok(a, b) for a, b in itertools.pairwise(waypoints))
     assert checker.refused is not None
     edges = {(a.tobytes(), b.tobytes()) for a, b in itertools.pairwise(waypoints)}

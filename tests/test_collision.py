@@ -187,12 +187,12 @@ def test_closest_along_is_the_smallest_pair_value(library):
 def test_ee2_housing_in_o2_is_detected(library):
     """Issue 7's case: at t = 0.5086 of its certified path, the EE2 housing cylinder of this
     survivor is 0.50 mm inside O2 while the TCP sphere is 5.2 mm clear."""
-    from synth.funnel.obstacles import collision_model
+    from synth.physics.problem import Problem
 
     robot = Robot.from_composition(
         parse_composition("B-J1-L1-J1-L1-J1-L1-J1-L3-J2-L3-EE2", library)
     )
-    model = collision_model(robot, Task.default())
+    model = Problem.of(robot, Task.default()).collisions
     q = np.array([1.063242, 2.669085, 2.659246, 2.422143, 0.08557, 0.084793])
     contact = model.first_contact(q)
     assert contact is not None and contact.kind == "end_effector" and contact.other == "O2"

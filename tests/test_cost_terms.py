@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth.funnel.obstacles import task_obstacles
 from synth.funnel.synthesis import SynthesisResult
 from synth.model.composition import Enumeration
-from synth.physics.collision import CollisionModel
 from synth.physics.path import JointPath
+from synth.physics.problem import Problem
 from synth.physics.robot import Robot
 
 
@@ -52,7 +51,7 @@ def test_terms_match_independent_computations(ranked_run: SynthesisResult) -> No
         assert np.isclose(terms["manipulability"], min(measures), rtol=1e-5)
         fine_check = record.data["obstacles"]["fine_check"]
         # obstacle pairs only, pair by pair (the term takes Coal's closest obstacle pair)
-        collisions = CollisionModel(robot, task_obstacles(task))
+        collisions = Problem.of(robot, task).collisions
         world = [i for i, (_, other) in enumerate(collisions.pairs) if other >= 0]
         nearest = min(collisions.distances(q)[world].min() for q in Q)
         assert np.isclose(terms["clearance"], nearest, atol=1e-12)

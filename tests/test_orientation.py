@@ -48,6 +48,7 @@ def test_a_composition_that_fails_only_the_orientation(library):
 def test_ts_rrt_ends_at_an_oriented_goal(library):
     """TS-RRT grows through positions; its last configuration meets the goal's orientation."""
     from synth.physics.collision import CollisionModel
+    from synth.physics.problem import Problem
     from synth.planning.rrt import ts_rrt
 
     task = replace(Task.built_in("pick-place"), obstacles=(), floor=None)
@@ -57,7 +58,9 @@ def test_ts_rrt_ends_at_an_oriented_goal(library):
     assert kept.passed
     robot = context.robot(candidate.composition)
     result = ts_rrt(
-        robot, CollisionModel(robot, []), task, kept.candidate.q_start[0], np.random.default_rng(0)
+        Problem.of(robot, task).with_collisions(CollisionModel(robot, [])),
+        kept.candidate.q_start[0],
+        np.random.default_rng(0),
     )
     assert result.ok and result.path is not None
     end = result.path.waypoints[-1]

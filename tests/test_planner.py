@@ -11,6 +11,7 @@ from synth.model.composition import parse_composition
 from synth.model.task import Waypoint
 from synth.physics.collision import CollisionModel, Obstacle
 from synth.physics.path import JointPath
+from synth.physics.problem import Problem
 from synth.physics.robot import Robot
 from synth.planning.avoidance import intermediate_points, plan_avoiding
 from synth.planning.rrt import ts_rrt
@@ -47,11 +48,18 @@ def test_planner_goes_around_an_obstacle(library):
     robot, collisions, task, straight = _scene(library)
     check = collisions.check_path(straight, task.dt)
     assert not check.free and check.contact.kind == "end_effector"  # the straight path hits
-    result = plan_avoiding(robot, collisions, task, Q_START, Q_GOAL, np.random.default_rng(1))
+    result = plan_avoiding(
+        Problem.of(robot, task).with_collisions(collisions),
+        Q_START,
+        Q_GOAL,
+        np.random.default_rng(1),
+    )
     assert result.ok, result.reason
     assert len(result.points) >= 1 and len(result.path.waypoints) == len(result.points) + 2
     assert np.allclose(result.path.waypoints[[0, -1]], [Q_START, Q_GOAL])
-    report = verify_path(robot, collisions, task, result.path)  # raises on any violation
+    report = verify_path(
+        Problem.of(robot, task).with_collisions(collisions), result.path
+    )  # raises on any violation
     assert report["min_clearance"] > 0
 
 
@@ -60,7 +68,12 @@ def test_planner_rejects_other_collision_types(library):
     mid = straight.at([0.5])[0]
     link = robot.link_segments(mid)[1].mean(axis=0)  # the second link's middle
     collisions = CollisionModel(robot, [Obstacle(link, 0.05, "post")])
-    result = plan_avoiding(robot, collisions, task, Q_START, Q_GOAL, np.random.default_rng(1))
+    result = plan_avoiding(
+        Problem.of(robot, task).with_collisions(collisions),
+        Q_START,
+        Q_GOAL,
+        np.random.default_rng(1),
+    )
     assert (
         not result.ok
         and "link" in result.reason
@@ -71,7 +84,9 @@ def test_planner_rejects_other_collision_types(library):
 def test_rrt_solves_an_open_scene(library):
     robot, _, task, _ = _scene(library)
     collisions = CollisionModel(robot, [])
-    result = ts_rrt(robot, collisions, task, Q_START, np.random.default_rng(2))
+    result = ts_rrt(
+        Problem.of(robot, task).with_collisions(collisions), Q_START, np.random.default_rng(2)
+    )
     assert result.ok, result.reason
     assert np.allclose(result.path.waypoints[0], Q_START)
     goal = np.array(task.goal.position)
@@ -80,7 +95,9 @@ def test_rrt_solves_an_open_scene(library):
     steps = np.linalg.norm(result.points[children] - result.points[parents], axis=1)
     assert np.all(steps <= task.planner.rrt_step + 2e-4)  # one step, up to the IK tolerance
     assert len(result.edges) + 1 <= task.planner.rrt_max_nodes
-    assert verify_path(robot, collisions, task, result.path)["samples"] > 0
+    assert (
+        verify_path(Problem.of(robot, task).with_collisions(collisions), result.path)["samples"] > 0
+    )
 
 
 def test_rrt_reports_a_walled_in_goal(library):
@@ -92,7 +109,9 @@ def test_rrt_reports_a_walled_in_goal(library):
     ]
     collisions = CollisionModel(robot, walls)
     limited = replace(task, planner=replace(task.planner, rrt_max_nodes=60, rrt_max_samples=300))
-    result = ts_rrt(robot, collisions, limited, Q_START, np.random.default_rng(3))
+    result = ts_rrt(
+        Problem.of(robot, limited).with_collisions(collisions), Q_START, np.random.default_rng(3)
+    )
     assert not result.ok and result.path is None
     assert "no path" in result.reason
 
@@ -100,8 +119,14 @@ def test_rrt_reports_a_walled_in_goal(library):
 def test_rrt_is_deterministic_with_a_seed(library):
     robot, _, task, _ = _scene(library)
     collisions = CollisionModel(robot, [])
-    a = ts_rrt(robot, collisions, task, Q_START, np.random.default_rng(5))
-    b = ts_rrt(robot, collisions, task, Q_START, np.random.default_rng(5))
-    c = ts_rrt(robot, collisions, task, Q_START, np.random.default_rng(6))
+    a = ts_rrt(
+        Problem.of(robot, task).with_collisions(collisions), Q_START, np.random.default_rng(5)
+    )
+    b = ts_rrt(
+        Problem.of(robot, task).with_collisions(collisions), Q_START, np.random.default_rng(5)
+    )
+    c = ts_rrt(
+        Problem.of(robot, task).with_collisions(collisions), Q_START, np.random.default_rng(6)
+    )
     assert np.array_equal(a.points, b.points) and np.array_equal(a.path.waypoints, b.path.waypoints)
     assert not np.array_equal(a.points, c.points)

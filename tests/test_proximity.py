@@ -5,8 +5,8 @@ from __future__ import annotations
 import coal
 import numpy as np
 
-from synth.funnel.obstacles import collision_model
 from synth.model.task import Task
+from synth.physics.problem import Problem
 from synth.physics.proximity import cylinder_point_distance, segment_distance
 from synth.physics.robot import Robot
 from tests.utils import random_compositions
@@ -74,7 +74,7 @@ def test_values_along_equal_the_collision_model_one_configuration_at_a_time(libr
     rng = np.random.default_rng(2)
     for composition in random_compositions(library, 12, seed=3, min_dof=3, max_dof=7):
         robot = Robot.from_composition(composition)
-        model = collision_model(robot, task)
+        model = Problem.of(robot, task).collisions
         Q = rng.uniform(robot.lower, robot.upper, size=(60, robot.nq))
         values = model.values_along(Q)
         reference = np.array([model.distances(q) for q in Q])

@@ -11,7 +11,7 @@ from synth.model.task import Task
 from synth.physics.ik import seed_rng
 from synth.physics.robot import Robot
 from synth.physics.solutions import sample_solutions, search_solutions
-from synth.physics.torques import holds_payload
+from synth.physics.torques import Load, holds_payload
 from tests.utils import yourdfpy_tcp
 
 REDUNDANT = "B-J1-L1-J1-L1-J1-L3-J1-L1-J1-L3-EE1"  # 6 joints, position targets: 3 redundant
@@ -55,7 +55,7 @@ def test_the_predicate_filters_and_the_search_is_deterministic(library):
     task, robot, target, settings = _paper_goal(library)
 
     def accept(q: np.ndarray) -> bool:
-        return holds_payload(robot, task, q)
+        return holds_payload(robot, Load.of(task), q)
 
     first = search_solutions(
         robot, target, settings, seed_rng(task.seed, REDUNDANT), 5, accept=accept
@@ -64,8 +64,8 @@ def test_the_predicate_filters_and_the_search_is_deterministic(library):
         robot, target, settings, seed_rng(task.seed, REDUNDANT), 5, accept=accept
     )
     assert len(first.accepted) == 5 and first.rejected  # the kept 8 are all overloaded here
-    assert all(holds_payload(robot, task, q) for q in first.accepted)
-    assert not any(holds_payload(robot, task, q) for q in first.rejected)
+    assert all(holds_payload(robot, Load.of(task), q) for q in first.accepted)
+    assert not any(holds_payload(robot, Load.of(task), q) for q in first.rejected)
     assert first.tried == again.tried
     assert all(np.array_equal(a, b) for a, b in zip(first.verified, again.verified, strict=True))
 

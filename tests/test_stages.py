@@ -12,7 +12,7 @@ from synth.model.composition import Enumeration, parse_composition
 from synth.model.task import Task, Waypoint
 from synth.physics.path import JointPath, sample_times
 from synth.physics.robot import Robot
-from synth.physics.torques import check_path
+from synth.physics.torques import Load, check_path
 
 
 def _candidate(library, name: str) -> Candidate:
@@ -157,10 +157,10 @@ def test_path_torque_is_certified_between_samples(library):
     coarse = 0.4
     sampled = [abs(robot.static_torques(q, task.force)[0]) for q in path.at(sample_times(coarse))]
     assert max(sampled) < 80  # a sampled test would pass
-    ok, reason, _ = check_path(robot, task, path, coarse)
+    ok, reason, _ = check_path(robot, Load.of(task), path, coarse)
     assert not ok and "joint 1" in reason
     gentle = replace(task, force=(75.0 / peak, 0.0, 0.0))
-    assert check_path(robot, gentle, path, coarse)[0]
+    assert check_path(robot, Load.of(gentle), path, coarse)[0]
 
 
 def test_path_stage_uses_the_cubic_between_solutions(library):
@@ -201,12 +201,16 @@ def test_static_relieves_an_overloaded_redundant_arm(library):
     robot = Robot.from_composition(composition)
     target = task.target(task.goal)
     solutions = solve(robot, target, task.ik, rng=np.random.default_rng(0), max_solutions=16)
-    loads = [np.max(np.abs(holding_torques(robot, task, q)) / robot.effort) for q in solutions]
+    loads = [
+        np.max(np.abs(holding_torques(robot, Load.of(task), q)) / robot.effort) for q in solutions
+    ]
     over = [(load, q) for load, q in zip(loads, solutions, strict=True) if load > 1.0]
     assert over  # the stage is given only a solution that does not hold
     overloaded = min(over, key=lambda item: item[0])[1]
     start = solve(robot, task.target(task.start), task.ik, rng=np.random.default_rng(1))
-    held = [q for q in start if np.all(np.abs(holding_torques(robot, task, q)) <= robot.effort)]
+    held = [
+        q for q in start if np.all(np.abs(holding_torques(robot, Load.of(task), q)) <= robot.effort)
+    ]
     candidate = Candidate(composition, q_start=(held[0],), q_goal=(overloaded,))
     verdict = StaticStage().evaluate([candidate], task, Context())[0]
     assert verdict.passed, verdict.reason
@@ -214,6 +218,6 @@ def test_static_relieves_an_overloaded_redundant_arm(library):
     for relieved in verdict.candidate.q_goal:
         assert np.linalg.norm(robot.tcp_position(relieved) - target.position) <= 1e-4
         assert robot.within_limits(relieved)
-        tau = holding_torques(robot, task, relieved)
+        tau = holding_torques(robot, Load.of(task), relieved)
         assert np.all(np.abs(tau) <= robot.effort * (1 + 1e-9))
     assert verdict.candidate.data["static_relieved"] == 1

@@ -29,11 +29,11 @@ from typing import Any
 
 import numpy as np
 
-from synth.funnel.obstacles import collision_model, fine_torques
+from synth.funnel.obstacles import fine_torques
 from synth.model.costs import module_terms
-from synth.model.task import Task
 from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.path import JointPath
+from synth.physics.problem import Problem
 from synth.physics.robot import Robot
 from synth.physics.torques import torque_ratio
 
@@ -54,25 +54,25 @@ def tcp_positions(robot: Robot, Q: np.ndarray) -> np.ndarray:
 
 
 def verdict_terms(
-    robot: Robot, task: Task, path: JointPath, data: Mapping[str, Any]
+    problem: Problem, path: JointPath, data: Mapping[str, Any]
 ) -> dict[str, float | None]:
     """The verdict terms of a survivor's final path (see the module docstring).
 
     Args:
-        robot: The composition's robot.
-        task: The task.
+        problem: The composition's problem (robot, task, loads, collision model).
         path: The final path (the obstacle planner's, else the obstacle-free one).
         data: The record's data (unused by the terms so far; for terms from the stages).
     """
+    robot, task = problem.robot, problem.task
     _, Q = path.sample(task.dt)
-    tau = fine_torques(robot, task, Q)
+    tau = fine_torques(robot, problem.load, Q)
     ratio = torque_ratio(tau, robot.effort).max(axis=1)
     dq = np.diff(Q, axis=0)
     energy = float(np.abs(0.5 * (tau[1:] + tau[:-1]) * dq).sum())
     tcp = tcp_positions(robot, Q)
     clearance = None
     if task.obstacles or task.floor is not None:
-        distances, _ = collision_model(robot, task).clearances_along(Q)
+        distances, _ = problem.collisions.clearances_along(Q)
         clearance = float(distances[:, 0].min())
     return {
         "peak_torque": float(ratio.max()),
@@ -87,16 +87,16 @@ def verdict_terms(
 
 
 def survivor_terms(
-    robot: Robot, task: Task, path: JointPath | None, data: Mapping[str, Any]
+    problem: Problem, path: JointPath | None, data: Mapping[str, Any]
 ) -> dict[str, float | None]:
     """Every term of a survivor: the module terms, then the verdict terms (None without a
     path)."""
-    assert robot.composition is not None
-    terms = module_terms(robot.composition.modules)
+    assert problem.robot.composition is not None
+    terms = module_terms(problem.robot.composition.modules)
     if path is None:
         from synth.model.costs import VERDICT_TERMS
 
         terms.update(dict.fromkeys(VERDICT_TERMS))
     else:
-        terms.update(verdict_terms(robot, task, path, data))
+        terms.update(verdict_terms(problem, path, data))
     return terms

@@ -225,8 +225,8 @@ class Worker:
     def _with_terms(self, verdict: Verdict) -> Verdict:
         """A survivor's verdict with its cost terms under ``data["terms"]``."""
         c = verdict.candidate
-        robot = self.context.robot(c.composition)
-        terms = survivor_terms(robot, self.task, c.path, c.data)
+        problem = self.context.problem(c.composition, self.task)
+        terms = survivor_terms(problem, c.path, c.data)
         return Verdict(verdict.passed, verdict.reason, c.but(data={"terms": terms}))
 
 

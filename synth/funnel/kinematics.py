@@ -1,11 +1,11 @@
-"""Stage 2, kinematics: IK solutions at the start and at the goal within the joint limits.
+"""Stage 2, kinematics: IK solutions at every goal within the joint limits.
 
 First a necessary condition, without IK: a target farther than its tolerance outside the
 chain's workspace bounds (:class:`synth.physics.workspace.WorkspaceBounds`, a proven superset
 of the TCP positions over the joint ranges) cannot be reached, so no IK can succeed there;
 those compositions are rejected with the distance the bounds prove. Then the screen runs
 :func:`synth.physics.ik.solve_batch` over all candidates of a batch with the same DOF and all
-their seeds at once (start first, goal only for those that reach the start). Each
+their seeds at once, goal by goal (each only for those that reached the earlier goals). Each
 converged seed is then checked on the composition's URDF with Pinocchio (FK error and limits):
 only verified solutions count. Targets with an orientation go on, from the position
 solutions and the same seeds, to the Pinocchio solver with the orientation error.
@@ -22,14 +22,13 @@ from synth.model.targets import IKSettings, Target
 from synth.model.task import Task
 from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.ik import distinct, draw_seeds, seed_rng, solve, solve_batch, verify
+from synth.physics.problem import Goal, task_goals
 from synth.physics.robot import Robot
 from synth.physics.workspace import WorkspaceBounds
 
-LABELS = ("start", "goal")
-
 
 class KinematicsStage(Stage):
-    """Needs at least one verified solution at the start and one at the goal."""
+    """Needs at least one verified solution at every goal."""
 
     name = "kinematics"
     batched = True
@@ -62,18 +61,18 @@ class KinematicsStage(Stage):
 
     @staticmethod
     def _screen(chains: list[ChainSpec], task: Task) -> list[str]:
-        """The reason for each chain with a target provably out of reach ('' for the others):
-        the target's distance from the workspace bounds exceeds its tolerance."""
+        """The reason for each chain with a goal provably out of reach ('' for the others):
+        the goal's distance from the workspace bounds exceeds its tolerance."""
         bounds = WorkspaceBounds.of(ChainBatch.stack(chains))
         reasons = [""] * len(chains)
-        for label in reversed(LABELS):  # the start's reason wins
-            waypoint = task.start if label == "start" else task.goal
-            gap = bounds.gap(task.target(waypoint).position)
-            for g in np.flatnonzero(gap > waypoint.tolerance):
+        for goal in reversed(task_goals(task)):  # the earliest goal's reason wins
+            tolerance = goal.settings.tolerance
+            gap = bounds.gap(goal.target.position)
+            for g in np.flatnonzero(gap > tolerance):
                 reasons[g] = (
-                    f"kinematics: the {label} is out of reach: every configuration within the "
+                    f"kinematics: {goal.called} is out of reach: every configuration within the "
                     f"joint limits keeps the TCP at least {gap[g]:.4f} m from it (workspace "
-                    f"bounds; tolerance {waypoint.tolerance:g} m)"
+                    f"bounds; tolerance {tolerance:g} m)"
                 )
         return reasons
 
@@ -82,70 +81,67 @@ class KinematicsStage(Stage):
     ) -> list[Verdict]:
         S = task.ik.seeds
         rngs = [seed_rng(task.seed, c.name) for c in group]
-        labels = LABELS
-        seeds = {
-            label: np.concatenate(
+        goals = task_goals(task)
+        seeds = [
+            np.concatenate(
                 [
                     draw_seeds(ch.lower, ch.upper, S, rng)
                     for ch, rng in zip(chains, rngs, strict=True)
                 ]
             ).T
-            for label in labels
-        }
+            for _ in goals
+        ]
         batch = ChainBatch.stack(chains, S)
-        # The screen: the goal only for the candidates that reach the start.
-        converged: dict[str, dict[int, list[np.ndarray]]] = {}
-        closest: dict[str, dict[int, float]] = {}
+        # The screen, goal by goal: each only for the candidates that reached the earlier ones.
+        converged: list[dict[int, list[np.ndarray]]] = []
+        closest: list[dict[int, float]] = []
         alive = np.arange(len(group))
-        for label in labels:
-            waypoint = task.start if label == "start" else task.goal
+        for k, goal in enumerate(goals):
             columns = (alive[:, None] * S + np.arange(S)).ravel()
             sub = batch if len(alive) == len(group) else batch.take(columns)
-            q, err, ok = solve_batch(
-                sub,
-                task.target(waypoint).position,
-                seeds[label][:, columns],
-                task.ik_settings(waypoint),
-            )
+            if not len(alive):
+                converged.append({})
+                closest.append({})
+                continue
+            q, err, ok = solve_batch(sub, goal.target.position, seeds[k][:, columns], goal.settings)
             err, ok = err.reshape(-1, S), ok.reshape(-1, S)
-            converged[label] = {
-                int(g): [q[:, row * S + s] for s in np.flatnonzero(ok[row])]
-                for row, g in enumerate(alive)
-                if ok[row].any()
-            }
-            closest[label] = {int(g): float(err[row].min()) for row, g in enumerate(alive)}
-            alive = np.array(sorted(converged[label]), dtype=int)
+            converged.append(
+                {
+                    int(g): [q[:, row * S + s] for s in np.flatnonzero(ok[row])]
+                    for row, g in enumerate(alive)
+                    if ok[row].any()
+                }
+            )
+            closest.append({int(g): float(err[row].min()) for row, g in enumerate(alive)})
+            alive = np.array(sorted(converged[k]), dtype=int)
         # The check: each solution on the composition's URDF, through Pinocchio.
         verdicts = []
         for g, c in enumerate(group):
-            failed = next((label for label in labels if g not in converged[label]), None)
+            failed = next((k for k in range(len(goals)) if g not in converged[k]), None)
             if failed is not None:
-                reached = len(converged["start"].get(g, ())) if failed == "goal" else None
-                reason = self._unreachable(failed, task, closest[failed][g], S, reached)
+                reached = len(converged[failed - 1].get(g, ())) if failed else None
+                reason = self._unreachable(goals, failed, closest[failed][g], S, reached)
                 verdicts.append(Verdict(False, reason, c))
                 continue
-            found: dict[str, list[np.ndarray]] = {}
-            robot = context.robot(c.composition)
-            for label in labels:
-                waypoint = task.start if label == "start" else task.goal
-                found[label] = self._verified(
-                    robot,
-                    task.target(waypoint),
-                    task.ik_settings(waypoint),
-                    converged[label][g],
-                    seeds[label][:, g * S : (g + 1) * S].T,
+            found: list[list[np.ndarray]] = []
+            problem = context.problem(c.composition, task)
+            for k, goal in enumerate(goals):
+                found.append(
+                    self._verified(
+                        problem.robot,
+                        goal.target,
+                        goal.settings,
+                        converged[k][g],
+                        seeds[k][:, g * S : (g + 1) * S].T,
+                    )
                 )
-                if not found[label]:
-                    off = _orientation_gap(robot, task.target(waypoint), converged[label][g])
-                    reason = self._unverified(label, task, len(converged[label][g]), S, off)
+                if not found[k]:
+                    off = _orientation_gap(problem.robot, goal.target, converged[k][g])
+                    reason = self._unverified(goal, len(converged[k][g]), S, off)
                     verdicts.append(Verdict(False, reason, c))
                     break
             else:
-                verdicts.append(
-                    Verdict(
-                        True, "", c.but(q_start=tuple(found["start"]), q_goal=tuple(found["goal"]))
-                    )
-                )
+                verdicts.append(Verdict(True, "", c.with_solutions(found)))
         return verdicts
 
     @staticmethod
@@ -172,33 +168,32 @@ class KinematicsStage(Stage):
 
     @staticmethod
     def _unreachable(
-        label: str, task: Task, closest: float, seeds: int, start_reached: int | None
+        goals: tuple[Goal, ...], failed: int, closest: float, seeds: int, reached: int | None
     ) -> str:
-        """The reason for a target no seed reached: which one, and how close the best came."""
-        wp = task.start if label == "start" else task.goal
+        """The reason for a goal no seed reached: which one, how close the best came, and
+        how many seeds reached the goal before it."""
+        goal = goals[failed]
         reason = (
-            f"kinematics: no IK solution at the {label} within the joint limits: the best of "
-            f"{seeds} seeds ends {closest:.4f} m away (tolerance {wp.tolerance:g} m)"
+            f"kinematics: no IK solution at {goal.called} within the joint limits: the best of "
+            f"{seeds} seeds ends {closest:.4f} m away (tolerance {goal.settings.tolerance:g} m)"
         )
-        if start_reached is not None:
-            reason += f"; the start is reached by {start_reached} of {seeds} seeds"
+        if reached is not None:
+            reason += f"; {goals[failed - 1].called} is reached by {reached} of {seeds} seeds"
         return reason
 
     @staticmethod
-    def _unverified(
-        label: str, task: Task, converged: int, seeds: int, off: float | None = None
-    ) -> str:
-        """The reason for a target whose screened solutions all fail the check on the URDF;
-        for an oriented target, how far the screen's position solutions are turned from it."""
-        wp = task.start if label == "start" else task.goal
+    def _unverified(goal: Goal, converged: int, seeds: int, off: float | None = None) -> str:
+        """The reason for a goal whose screened solutions all fail the check on the URDF;
+        for an oriented goal, how far the screen's position solutions are turned from it."""
+        wp = goal.waypoint
         check = "Pinocchio FK, limits" + (", orientation" if wp.rpy is not None else "")
         reason = (
-            f"kinematics: no IK solution at the {label} passes the check on the URDF ({check}): "
-            f"{converged} of {seeds} seeds reach it in the screen, none is confirmed"
+            f"kinematics: no IK solution at {goal.called} passes the check on the URDF "
+            f"({check}): {converged} of {seeds} seeds reach it in the screen, none is confirmed"
         )
         if off is not None:
             reason += (
-                f"; their TCP is turned {off:.3f} rad or more from the {label}'s orientation "
+                f"; their TCP is turned {off:.3f} rad or more from {goal.called}'s orientation "
                 f"(tolerance {wp.orientation_tolerance:g} rad) and no polish from them and "
                 f"the seeds meets it"
             )

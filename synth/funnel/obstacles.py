@@ -28,12 +28,12 @@ from synth.exceptions import VerificationError
 from synth.funnel.stage import Candidate, Context, PerCandidateStage, Verdict
 from synth.model.task import Task
 from synth.physics.chain import ChainBatch, ChainSpec
-from synth.physics.collision import CollisionModel, Obstacle, base_obstacles
 from synth.physics.ik import seed_rng
 from synth.physics.path import JointPath, sample_times
+from synth.physics.problem import Problem
 from synth.physics.robot import Robot
 from synth.physics.solutions import solution_pairs
-from synth.physics.torques import LIMIT_RTOL, check_path, holding_torques, torque_ratio
+from synth.physics.torques import LIMIT_RTOL, Load, holding_torques, torque_ratio
 from synth.planning.avoidance import PlanResult, plan_avoiding
 from synth.planning.edges import EdgeChecker
 from synth.planning.goals import ConfigurationSet, configuration_set
@@ -41,27 +41,6 @@ from synth.planning.ompl import LABELS, load_ompl, plan_between
 from synth.planning.rrt import ts_rrt
 
 PlannerName = Literal["proposed", "rrt", "cascade"]
-
-
-def task_obstacles(task: Task) -> list[Obstacle]:
-    """The task's obstacles and floor in the robot's base frame."""
-    return base_obstacles(task.obstacles, task.floor, task.T_world_base)
-
-
-def collision_model(robot: Robot, task: Task) -> CollisionModel:
-    """The robot's collision model for the task's obstacles (kept in ``robot.cache``)."""
-    key = ("collision", id(task))
-    model = robot.cache.get(key)
-    if model is None:
-        model = robot.cache[key] = CollisionModel(robot, task_obstacles(task))
-    assert isinstance(model, CollisionModel)
-    return model
-
-
-def tcp_trace(robot: Robot, Q: np.ndarray, task: Task) -> np.ndarray:
-    """TCP positions of configurations Q in the world frame [m], shape (m, 3)."""
-    T = task.T_world_base
-    return np.array([T[:3, :3] @ robot.tcp_position(q) + T[:3, 3] for q in Q])
 
 
 def path_metrics(trace: np.ndarray) -> dict[str, float]:
@@ -73,13 +52,13 @@ def path_metrics(trace: np.ndarray) -> dict[str, float]:
     return {"path_length": float(lengths.sum()), "turning": float(np.arccos(cosines).sum())}
 
 
-def fine_torques(robot: Robot, task: Task, Q: np.ndarray) -> np.ndarray:
+def fine_torques(robot: Robot, load: Load, Q: np.ndarray) -> np.ndarray:
     """Holding torques at configurations Q (m, nq) [N m | N]. The payload's come from the
     batched chain kinematics (a second implementation beside the Pinocchio one the stages
     use); the modules' weight, when asked for, from Pinocchio."""
-    force, moment, gravity = task.load_base
+    force, moment, gravity = load.force, load.moment, load.gravity
     if gravity is not None or robot.composition is None:
-        return np.array([holding_torques(robot, task, q) for q in Q]).reshape(Q.shape)
+        return np.array([holding_torques(robot, load, q) for q in Q]).reshape(Q.shape)
     batch = ChainBatch.stack([ChainSpec.from_composition(robot.composition)])
     p_tcp, origins, axes = batch.forward(Q.T)
     J = batch.jacobian(p_tcp, origins, axes)  # (nq, 3, m)
@@ -87,30 +66,30 @@ def fine_torques(robot: Robot, task: Task, Q: np.ndarray) -> np.ndarray:
     return -(np.einsum("jim,i->mj", J, force) + np.einsum("jim,i->mj", angular, moment))
 
 
-def verify_path(
-    robot: Robot, collisions: CollisionModel, task: Task, path: JointPath
-) -> dict[str, Any]:
-    """The fine re-check of a path; raises VerificationError on any violation."""
-    dt = task.dt / task.planner.check_factor
+def verify_path(problem: Problem, path: JointPath, segment: int = 0) -> dict[str, Any]:
+    """The fine re-check of a path under a segment's load; raises VerificationError on any
+    violation."""
+    robot, collisions = problem.robot, problem.collisions
+    dt = problem.dt / problem.planner.check_factor
     times = np.union1d(sample_times(dt), path.breaks)
     Q = path.at(times)
-    problem = ""
+    failure = ""
     if np.any(robot.lower - 1e-9 > Q) or np.any(robot.upper + 1e-9 < Q):
-        problem = "a joint leaves its limits"
-    peak_torque = float(np.max(torque_ratio(fine_torques(robot, task, Q), robot.effort)))
+        failure = "a joint leaves its limits"
+    tau = fine_torques(robot, problem.loads[segment], Q)
+    peak_torque = float(np.max(torque_ratio(tau, robot.effort)))
     if peak_torque > 1.0 + LIMIT_RTOL:
-        problem = problem or f"a joint needs {peak_torque:.6f} times its torque limit"
+        failure = failure or f"a joint needs {peak_torque:.6f} times its torque limit"
     clearance = collisions.closest_along(Q)
     lowest = float(clearance.min())
     if lowest <= 0.0:
         k = int(np.argmin(clearance))
         contact = collisions.first_contact(Q[k])
         assert contact is not None
-        problem = problem or f"{contact.describe()} at t = {times[k]:.5f}"
-    if problem:
-        name = robot.composition.name if robot.composition else "robot"
+        failure = failure or f"{contact.describe()} at t = {times[k]:.5f}"
+    if failure:
         raise VerificationError(
-            f"{name}: the fine re-check of a planned path failed ({problem}); "
+            f"{problem.name}: the fine re-check of a planned path failed ({failure}); "
             "the planner certified this path, so this is a bug in synth"
         )
     return {
@@ -121,9 +100,7 @@ def verify_path(
     }
 
 
-def start_pair(
-    candidate: Candidate, robot: Robot, collisions: CollisionModel, task: Task
-) -> tuple[np.ndarray, np.ndarray, bool] | str:
+def start_pair(candidate: Candidate, problem: Problem) -> tuple[np.ndarray, np.ndarray, bool] | str:
     """(q_start, q_goal, whether their cubic path holds the torques) for both planners, or
     why there is no such pair.
 
@@ -137,7 +114,7 @@ def start_pair(
 
     def contact(q: np.ndarray) -> Any:
         if id(q) not in contacts:
-            contacts[id(q)] = collisions.first_contact(q)
+            contacts[id(q)] = problem.collisions.first_contact(q)
         return contacts[id(q)]
 
     assert candidate.path is not None
@@ -151,7 +128,7 @@ def start_pair(
             continue
         if own:
             return q_s, q_g, True  # the path stage's own pair: its cubic path holds
-        if not before_choice and check_path(robot, task, JointPath.cubic(q_s, q_g), task.dt)[0]:
+        if not before_choice and problem.check_path(JointPath.cubic(q_s, q_g))[0]:
             return q_s, q_g, True
         fallback = fallback or (q_s, q_g, False)
     if fallback is not None:
@@ -167,9 +144,9 @@ def start_pair(
     raise AssertionError("unreachable: some start and some goal solution are free")
 
 
-def _seed(task: Task, name: str, planner: str) -> int:
+def _seed(problem: Problem, name: str, planner: str) -> int:
     """A seed for OMPL's generators (1 .. 2**31 - 1) from the composition's own generator."""
-    return int(seed_rng(task.seed, f"{name}:{planner}:ompl").integers(1, 2**31 - 1))
+    return int(seed_rng(problem.seed, f"{name}:{planner}:ompl").integers(1, 2**31 - 1))
 
 
 class ObstaclesStage(PerCandidateStage):
@@ -200,25 +177,24 @@ class ObstaclesStage(PerCandidateStage):
         return super().evaluate(candidates, task, context)
 
     def evaluate_one(self, candidate: Candidate, task: Task, context: Context) -> Verdict:
-        robot = context.robot(candidate.composition)
-        collisions = collision_model(robot, task)
+        problem = context.problem(candidate.composition, task)
         assert candidate.path is not None, "the path stage passes only candidates with a path"
         steps: list[dict[str, Any]] = []
         sets: list[ConfigurationSet] = []
         for planner in self.order(task):
             started = time.perf_counter()
             if planner in LABELS:
-                result, found = self._sampling(planner, candidate, robot, collisions, task, sets)
+                result, found = self._sampling(planner, candidate, problem, sets)
             else:
-                result, found = self._paper(planner, candidate, robot, collisions, task)
+                result, found = self._paper(planner, candidate, problem)
             found["seconds"] = round(time.perf_counter() - started, 6)
             step = {"planner": planner, "ok": result.ok, "reason": result.reason, **found}
             if result.ok:
                 assert result.path is not None
-                step["fine_check"] = verify_path(robot, collisions, task, result.path)
+                step["fine_check"] = verify_path(problem, result.path)
                 step["seconds"] = round(time.perf_counter() - started, 6)
                 steps.append(step)
-                return self._passed(candidate, robot, task, result, steps)
+                return self._passed(candidate, problem, result, steps)
             steps.append(step)
         label = "obstacles (TS-RRT)" if self.planner == "rrt" else "obstacles"
         if len(steps) == 1:
@@ -232,17 +208,16 @@ class ObstaclesStage(PerCandidateStage):
     def _passed(
         self,
         candidate: Candidate,
-        robot: Robot,
-        task: Task,
+        problem: Problem,
         result: PlanResult,
         steps: list[dict[str, Any]],
     ) -> Verdict:
         assert result.path is not None
         found = {**steps[-1], "planner": self.planner, "solved_by": steps[-1]["planner"]}
         found["steps"] = [{k: v for k, v in s.items() if k != "tree"} for s in steps]
-        found["order"] = list(self.order(task))
-        _, Q = result.path.sample(task.dt)
-        found.update(path_metrics(tcp_trace(robot, Q, task)))
+        found["order"] = list(self.order(problem.task))
+        _, Q = result.path.sample(problem.dt)
+        found.update(path_metrics(problem.tcp_world(Q)))
         found["waypoints"] = result.path.waypoints.tolist()
         changes: dict[str, Any] = {"data": {self.name: found}}
         if not self.baseline:
@@ -250,27 +225,19 @@ class ObstaclesStage(PerCandidateStage):
         return Verdict(True, "", candidate.but(**changes))
 
     def _paper(
-        self,
-        planner: str,
-        candidate: Candidate,
-        robot: Robot,
-        collisions: CollisionModel,
-        task: Task,
+        self, planner: str, candidate: Candidate, problem: Problem
     ) -> tuple[PlanResult, dict[str, Any]]:
         """The avoidance planner or TS-RRT from the pair of kept solutions (as the paper)."""
-        ends = start_pair(candidate, robot, collisions, task)
+        ends = start_pair(candidate, problem)
         if isinstance(ends, str):
             return PlanResult(False, ends, None), {}
         q_start, q_goal, holds = ends
-        rng = seed_rng(task.seed, f"{candidate.name}:{planner}")
+        rng = seed_rng(problem.seed, f"{candidate.name}:{planner}")
         if planner == "rrt":
-            result = ts_rrt(robot, collisions, task, q_start, rng)
+            result = ts_rrt(problem, q_start, rng)
         else:
-            result = plan_avoiding(
-                robot, collisions, task, q_start, q_goal, rng, direct_holds=holds
-            )
-        T = task.T_world_base
-        world = (result.points @ T[:3, :3].T + T[:3, 3]) if len(result.points) else result.points
+            result = plan_avoiding(problem, q_start, q_goal, rng, direct_holds=holds)
+        world = problem.to_world(result.points)
         found: dict[str, Any] = {"evaluations": result.evaluations}
         if planner == "rrt":
             found["nodes"] = len(result.edges) + 1  # the tree (pruned branches left it)
@@ -287,17 +254,15 @@ class ObstaclesStage(PerCandidateStage):
         self,
         planner: str,
         candidate: Candidate,
-        robot: Robot,
-        collisions: CollisionModel,
-        task: Task,
+        problem: Problem,
         sets: list[ConfigurationSet],
     ) -> tuple[PlanResult, dict[str, Any]]:
         """An OMPL planner from the start set to the goal set (built once per composition)."""
-        checker = EdgeChecker(robot, collisions, task)
+        checker = EdgeChecker(problem)
         if not sets:
-            rng = seed_rng(task.seed, f"{candidate.name}:goal sets")
-            sets.append(configuration_set(checker, task, "start", candidate.q_start, rng))
-            sets.append(configuration_set(checker, task, "goal", candidate.q_goal, rng))
+            rng = seed_rng(problem.seed, f"{candidate.name}:goal sets")
+            sets.append(configuration_set(checker, problem.start, candidate.q_start, rng))
+            sets.append(configuration_set(checker, problem.goal, candidate.q_goal, rng))
         starts, goals = sets
         found: dict[str, Any] = {
             "starts": [starts.tried, starts.pool],
@@ -314,8 +279,8 @@ class ObstaclesStage(PerCandidateStage):
             list(starts.valid),
             list(goals.valid),
             planner=planner,  # type: ignore[arg-type]
-            budget=task.planner.budget,
-            seed=_seed(task, candidate.name, planner),
+            budget=problem.planner.budget,
+            seed=_seed(problem, candidate.name, planner),
         )
         found["evaluations"] = checker.evaluations
         found["planner_states"] = plan.raw_states
@@ -325,7 +290,7 @@ class ObstaclesStage(PerCandidateStage):
         if not result.ok:
             edges = ", ".join(f"{k} {n}" for k, n in checker.edge_failures.most_common(3))
             reason = (
-                f"{LABELS[planner]} found no path within {task.planner.budget} evaluations "
+                f"{LABELS[planner]} found no path within {problem.planner.budget} evaluations "
                 f"from {len(starts.valid)} start to {len(goals.valid)} goal configurations "
                 f"({starts.describe()}; {goals.describe()}"
                 + (f"; rejected edges: {edges}" if edges else "")

@@ -6,15 +6,16 @@ The torques are certified between samples, not only at them
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from synth.funnel.stage import Candidate, Context, PerCandidateStage, Verdict
 from synth.model.task import Task
 from synth.physics.ik import distinct, seed_rng
 from synth.physics.path import JointPath
-from synth.physics.robot import Robot
+from synth.physics.problem import Problem
 from synth.physics.solutions import search_solutions, solution_pairs
-from synth.physics.torques import check_path, holds_payload
 
 SEARCH_COUNT = 8
 """Further solutions holding the payload searched per target when every kept pair fails."""
@@ -22,28 +23,26 @@ SEARCH_PAIRS = 32
 """Most new solution pairs (closest first) tried after that search."""
 
 
-def more_solutions(
-    robot: Robot, task: Task, candidate: Candidate
-) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
-    """Up to SEARCH_COUNT further solutions at the start and at the goal that hold the payload,
-    from a search of each target's solution set (random seeds and null-space walks,
+def more_solutions(problem: Problem, candidate: Candidate) -> list[tuple[np.ndarray, ...]]:
+    """Up to SEARCH_COUNT further solutions at every goal that hold its loads, from a search
+    of each goal's solution set (random seeds and null-space walks,
     :func:`synth.physics.solutions.search_solutions`) seeded by the composition's own generator."""
-    rng = seed_rng(task.seed, f"{candidate.name}:path sets")
+    rng = seed_rng(problem.seed, f"{candidate.name}:path sets")
     found = []
-    for waypoint, kept in ((task.start, candidate.q_start), (task.goal, candidate.q_goal)):
+    for goal, kept in zip(problem.goals, candidate.solutions, strict=True):
         search = search_solutions(
-            robot,
-            task.target(waypoint),
-            task.ik_settings(waypoint),
+            problem.robot,
+            goal.target,
+            goal.settings,
             rng,
             SEARCH_COUNT + len(kept),
             starts=kept,
-            accept=lambda q: holds_payload(robot, task, q),
+            accept=functools.partial(problem.holds_at, goal.index),
             seeds=2 * SEARCH_COUNT,
             rounds=1,
         )
         found.append(tuple(q for q in search.accepted if distinct(list(kept), q)))
-    return found[0], found[1]
+    return found
 
 
 class PathStage(PerCandidateStage):
@@ -55,18 +54,18 @@ class PathStage(PerCandidateStage):
     title = "obstacle-free path"
 
     def evaluate_one(self, candidate: Candidate, task: Task, context: Context) -> Verdict:
-        robot = context.robot(candidate.composition)
+        problem = context.problem(candidate.composition, task)
         pairs = solution_pairs(candidate.q_start, candidate.q_goal)
         first_reason = ""
         for q_s, q_g in pairs:
             path = JointPath.cubic(q_s, q_g)
-            ok, reason, peak = check_path(robot, task, path, task.dt)
+            ok, reason, peak = problem.check_path(path)
             if ok:
                 return Verdict(
                     True, "", candidate.but(path=path, data={"path_peak_ratio": round(peak, 6)})
                 )
             first_reason = first_reason or reason
-        new_start, new_goal = more_solutions(robot, task, candidate)
+        new_start, new_goal = more_solutions(problem, candidate)
         starts, goals = candidate.q_start + new_start, candidate.q_goal + new_goal
         tried = set((a.tobytes(), b.tobytes()) for a, b in pairs)
         extra = [
@@ -76,7 +75,7 @@ class PathStage(PerCandidateStage):
         ][:SEARCH_PAIRS]
         for q_s, q_g in extra:
             path = JointPath.cubic(q_s, q_g)
-            ok, _, peak = check_path(robot, task, path, task.dt)
+            ok, _, peak = problem.check_path(path)
             if ok:
                 data = {
                     "path_peak_ratio": round(peak, 6),

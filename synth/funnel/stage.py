@@ -18,6 +18,7 @@ import numpy as np
 from synth.model.composition import Composition
 from synth.model.task import Task
 from synth.physics.path import JointPath
+from synth.physics.problem import Problem
 from synth.physics.robot import Robot
 
 
@@ -29,7 +30,8 @@ class Candidate:
         composition: The composition.
         q_start: Verified IK solutions at the start (kinematics; static keeps those that hold
             the payload), each (nq,).
-        q_goal: The same at the goal.
+        q_goal: The same at the (last) goal.
+        q_via: The same at each goal between the start and the last goal (goal sequences).
         path: The joint path found so far (path; obstacles may replace it).
         data: Further findings per stage, JSON-ready (e.g. the torque margins).
     """
@@ -39,10 +41,23 @@ class Candidate:
     q_goal: tuple[np.ndarray, ...] = ()
     path: JointPath | None = None
     data: dict[str, Any] = field(default_factory=dict)
+    q_via: tuple[tuple[np.ndarray, ...], ...] = ()
 
     @property
     def name(self) -> str:
         return self.composition.name
+
+    @property
+    def solutions(self) -> tuple[tuple[np.ndarray, ...], ...]:
+        """The kept solutions per goal, in the goals' order."""
+        return (self.q_start, *self.q_via, self.q_goal)
+
+    def with_solutions(
+        self, solutions: Sequence[Sequence[np.ndarray]], **changes: Any
+    ) -> Candidate:
+        """A copy with the kept solutions per goal (and other fields) changed."""
+        sets = [tuple(s) for s in solutions]
+        return self.but(q_start=sets[0], q_via=tuple(sets[1:-1]), q_goal=sets[-1], **changes)
 
     def but(self, **changes: Any) -> Candidate:
         """A copy with some fields changed; ``data`` entries are merged."""
@@ -67,11 +82,21 @@ class Verdict:
 
 
 class Context:
-    """Per-worker cache shared by the stages: one Pinocchio robot per composition (stages keep
-    what they derive from a robot in its ``cache``)."""
+    """Per-worker cache shared by the stages: one Pinocchio robot per composition and its
+    :class:`~synth.physics.problem.Problem` (stages keep what they derive from a robot in its
+    ``cache``)."""
 
     def __init__(self) -> None:
         self._robots: dict[str, Robot] = {}
+        self._problems: dict[str, Problem] = {}
+
+    def problem(self, composition: Composition, task: Task) -> Problem:
+        """The composition's problem for the task, built once (while its robot is cached)."""
+        robot = self.robot(composition)
+        problem = self._problems.get(composition.name)
+        if problem is None or problem.robot is not robot or problem.task is not task:
+            problem = self._problems[composition.name] = Problem.of(robot, task)
+        return problem
 
     def robot(self, composition: Composition) -> Robot:
         robot = self._robots.pop(composition.name, None)  # re-inserted: last used goes last
@@ -84,11 +109,13 @@ class Context:
         """Drop the robots of rejected compositions."""
         for name in names:
             self._robots.pop(name, None)
+            self._problems.pop(name, None)
 
     def keep(self, count: int) -> None:
         """Drop all but the ``count`` robots used last (a bounded cache)."""
         for name in list(self._robots)[: max(0, len(self._robots) - count)]:
             del self._robots[name]
+            self._problems.pop(name, None)
 
 
 class Stage(ABC):

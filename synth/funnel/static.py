@@ -1,4 +1,7 @@
-"""Stage 3, static: the joints must hold the payload at the start and at the goal (eqs. 4-5).
+"""Stage 3, static: the joints must hold the load at every goal (eqs. 4-5).
+
+At a goal where the load changes (a pick or a place), a configuration must hold both the load
+it arrives with and the load it leaves with.
 
 A redundant chain reaches a target with many configurations, and the load on its joints
 differs between them. The kinematics stage's IK solutions come from a few random seeds, so when
@@ -31,10 +34,12 @@ from synth.model.task import Task
 from synth.physics.holding import HoldingBudget, HoldingResult, HoldingTarget, search_holding_batch
 from synth.physics.ik import distinct, joint_variables, seed_rng, solve_from, verify
 from synth.physics.minimax import minimise_peak_ratio
+from synth.physics.problem import Problem
 from synth.physics.robot import Robot
 from synth.physics.solutions import chain_of, search_solutions
 from synth.physics.torques import (
     LIMIT_RTOL,
+    Load,
     describe_excess,
     holding_torques,
     holds_payload,
@@ -64,28 +69,35 @@ RELIEF_STEPS = 30
 """Most descent steps per start."""
 
 
-def _load(robot: Robot, task: Task, q: np.ndarray) -> tuple[float, float]:
+def _ratios(robot: Robot, loads: Sequence[Load], q: np.ndarray) -> np.ndarray:
+    """The load ratios |tau_i| / tau_max_i per joint, the largest over the loads."""
+    return np.max(
+        [torque_ratio(holding_torques(robot, load, q), robot.effort) for load in loads], 0
+    )
+
+
+def _load(robot: Robot, loads: Sequence[Load], q: np.ndarray) -> tuple[float, float]:
     """(smooth maximum (sum r^8)^(1/8), maximum) of the load ratios |tau_i| / tau_max_i."""
-    ratio = torque_ratio(holding_torques(robot, task, q), robot.effort)
+    ratio = _ratios(robot, loads, q)
     return float(np.sum(ratio**8) ** 0.125), float(ratio.max())
 
 
 def relieve(
-    robot: Robot, task: Task, target: Target, settings: IKSettings, q0: np.ndarray
+    robot: Robot, loads: Sequence[Load], target: Target, settings: IKSettings, q0: np.ndarray
 ) -> np.ndarray | None:
-    """A configuration at the target whose joints hold the payload, found from q0 by descent
+    """A configuration at the target whose joints hold the loads, found from q0 by descent
     in the null space of the TCP Jacobian; None when the descent stalls first."""
     rows = 3 if target.rotation is None else 6
     var = joint_variables(robot)
     q = np.asarray(q0, dtype=float)
-    smooth, peak = _load(robot, task, q)
+    smooth, peak = _load(robot, loads, q)
     step, stalled = 0.3, 0
     for _ in range(RELIEF_STEPS):
         if peak <= 1.0 + LIMIT_RTOL:
             break
         eps = np.where(q + 1e-6 <= robot.upper, 1e-6, -1e-6)
         gradient = np.array(
-            [(_load(robot, task, q + e)[0] - smooth) / e[j] for j, e in enumerate(np.diag(eps))]
+            [(_load(robot, loads, q + e)[0] - smooth) / e[j] for j, e in enumerate(np.diag(eps))]
         )
         J = robot.jacobian(q)[:rows]
         N = np.eye(robot.nq) - J.T @ np.linalg.solve(J @ J.T + 1e-9 * np.eye(rows), J)
@@ -95,7 +107,7 @@ def relieve(
             break
         for alpha in (step, step / 4, step / 16):
             moved = _back_on_target(robot, target, var.wrap(q + alpha * direction / size), rows)
-            s, p = _load(robot, task, moved)
+            s, p = _load(robot, loads, moved)
             if s < smooth:
                 stalled = stalled + 1 if s > smooth * (1.0 - 1e-3) else 0
                 q, smooth, peak, step = moved, s, p, min(0.5, 2 * alpha)
@@ -107,7 +119,7 @@ def relieve(
     if peak > 1.0 + LIMIT_RTOL:
         return None
     q, _, _, ok = solve_from(robot, target, q, settings)  # to the IK tolerance
-    holds = _load(robot, task, q)[1] <= 1.0 + LIMIT_RTOL
+    holds = _load(robot, loads, q)[1] <= 1.0 + LIMIT_RTOL
     return q if ok and holds and verify(robot, target, q, settings)[0] else None
 
 
@@ -151,37 +163,41 @@ class HoldSearch:
     method: str
 
 
-def _peak(robot: Robot, task: Task, q: np.ndarray) -> float:
-    return float(np.max(torque_ratio(holding_torques(robot, task, q), robot.effort)))
+def _peak(robot: Robot, loads: Sequence[Load], q: np.ndarray) -> float:
+    return float(np.max(_ratios(robot, loads, q)))
+
+
+def _worst_torques(robot: Robot, loads: Sequence[Load], q: np.ndarray) -> np.ndarray:
+    """The holding torques at q under the load that needs the largest ratio."""
+    taus = [holding_torques(robot, load, q) for load in loads]
+    return max(taus, key=lambda tau: float(np.max(torque_ratio(tau, robot.effort))))
 
 
 def search_holding(
-    robot: Robot,
-    task: Task,
-    label: str,
+    problem: Problem,
+    goal: int,
     solutions: tuple[np.ndarray, ...],
     rng: np.random.Generator,
 ) -> HoldSearch:
-    """Search the solution set of a target (``label``: start or goal) for a configuration
-    that holds the payload, from IK solutions of which none does (the module docstring's
-    three steps)."""
-    waypoint = task.start if label == "start" else task.goal
-    target, settings = task.target(waypoint), task.ik_settings(waypoint)
-    ranked = sorted(solutions, key=lambda q: _peak(robot, task, q))
+    """Search the solution set of a goal (its index) for a configuration that holds its
+    loads, from IK solutions of which none does (the module docstring's three steps)."""
+    robot, loads = problem.robot, problem.goal_loads(goal)
+    target, settings = problem.goals[goal].target, problem.goals[goal].settings
+    ranked = sorted(solutions, key=lambda q: _peak(robot, loads, q))
     descents = 0
 
     def descend(pool: list[np.ndarray]) -> np.ndarray | None:
         nonlocal descents
         for q in pool[:RELIEF_TRIES]:
             descents += 1
-            found = relieve(robot, task, target, settings, q)
+            found = relieve(robot, loads, target, settings, q)
             if found is not None:
                 return found
         return None
 
     def outcome(found: np.ndarray | None, pool: list[np.ndarray], starts: int) -> HoldSearch:
         least = found if found is not None else pool[0]
-        tau = holding_torques(robot, task, least)
+        tau = _worst_torques(robot, loads, least)
         method = f"{SEARCH_SEEDS} seeds, {SEARCH_ROUNDS} null-space walk rounds"
         held = () if found is None else (found,)
         return HoldSearch(held, least, tau, len(pool), starts, descents, method)
@@ -196,46 +212,48 @@ def search_holding(
         rng,
         1,
         starts=ranked,
-        accept=lambda q: holds_payload(robot, task, q),
+        accept=lambda q: problem.holds_at(goal, q),
         seeds=SEARCH_SEEDS,
         rounds=SEARCH_ROUNDS,
     )
     if search.accepted:
         return outcome(search.accepted[0], list(search.verified), search.tried)
-    pool = sorted(search.rejected or ranked, key=lambda q: _peak(robot, task, q))
+    pool = sorted(search.rejected or ranked, key=lambda q: _peak(robot, loads, q))
     fresh = [q for q in pool if distinct(ranked[:RELIEF_TRIES], q)]
     return outcome(descend(fresh), pool, search.tried)
 
 
 def search_holding_many(
-    items: Sequence[tuple[Robot, tuple[np.ndarray, ...], np.random.Generator]],
-    task: Task,
-    label: str,
+    items: Sequence[tuple[Problem, tuple[np.ndarray, ...], np.random.Generator]],
+    goal: int,
     budget: HoldingBudget = BUDGET,
 ) -> list[HoldSearch]:
-    """:func:`search_holding` for many robots at one position-only target, batched.
+    """:func:`search_holding` for many problems at one position-only goal with one load, batched.
 
     The batched load-aware search (:func:`synth.physics.holding.search_holding_batch`, from the
     given solutions and new seeds, one batch per DOF) runs first; its holding configurations are
     confirmed on the URDF (Pinocchio FK and torques) in order, least loaded first; where none
     is confirmed, a null-space descent (:func:`relieve`) starts from the ``RELIEF_AFTER``
-    least loaded configurations found. ``items``: (robot, its IK solutions, its generator).
+    least loaded configurations found. ``items``: (problem, its IK solutions, its generator).
     """
-    waypoint = task.start if label == "start" else task.goal
-    target, settings = task.target(waypoint), task.ik_settings(waypoint)
-    assert target.rotation is None and task.load_base[2] is None
-    force, moment, _ = task.load_base
     by_dof: dict[int, list[int]] = {}
-    for k, (robot, _, _) in enumerate(items):
-        by_dof.setdefault(robot.nq, []).append(k)
+    for k, (problem, _, _) in enumerate(items):
+        by_dof.setdefault(problem.robot.nq, []).append(k)
+    if not items:
+        return []
+    first = items[0][0]
+    target, settings = first.goals[goal].target, first.goals[goal].settings
+    (load,) = first.goal_loads(goal)
+    assert target.rotation is None and load.gravity is None
+    force, moment = load.force, load.moment
     found: dict[int, HoldingResult] = {}
     for members in by_dof.values():
         targets = [
             HoldingTarget(
-                chain_of(items[k][0]),
+                chain_of(items[k][0].robot),
                 target.position,
-                items[k][0].effort,
-                np.array(items[k][1]).reshape(-1, items[k][0].nq),
+                items[k][0].robot.effort,
+                np.array(items[k][1]).reshape(-1, items[k][0].robot.nq),
                 items[k][2],
             )
             for k in members
@@ -249,13 +267,14 @@ def search_holding_many(
         f"null-space walks from the least loaded, {budget.spread:g} apart"
     )
     out = []
-    for k, (robot, solutions, _) in enumerate(items):
+    for k, (problem, solutions, _) in enumerate(items):
+        robot = problem.robot
         result = found[k]
         held: list[np.ndarray] = []
         for q in result.holding:
             if len(held) == settings.max_solutions:
                 break
-            ok = verify(robot, target, q, settings)[0] and holds_payload(robot, task, q)
+            ok = verify(robot, target, q, settings)[0] and holds_payload(robot, load, q)
             if ok and distinct(held, q, KEEP_SEPARATION):
                 held.append(q)
         confirmed = held[0] if held else None
@@ -265,14 +284,14 @@ def search_holding_many(
             for q in pool[:RELIEF_AFTER]:
                 descents += 1
                 refined = minimise_peak_ratio(
-                    robot, target, settings, functools.partial(holding_torques, robot, task), q
+                    robot, target, settings, functools.partial(holding_torques, robot, load), q
                 )
-                if refined is not None and holds_payload(robot, task, refined[0]):
+                if refined is not None and holds_payload(robot, load, refined[0]):
                     confirmed = refined[0]
                     held = [confirmed]
                     break
         least = confirmed if confirmed is not None else pool[0]
-        tau = holding_torques(robot, task, least)
+        tau = holding_torques(robot, load, least)
         out.append(
             HoldSearch(tuple(held), least, tau, result.solutions, result.starts, descents, method)
         )
@@ -280,10 +299,10 @@ def search_holding_many(
 
 
 class StaticStage(Stage):
-    """Keeps the IK solutions with |tau| <= tau_max at start and goal; needs one of each,
-    searching the solution set of a target where none of the kept ones holds (batched over
-    the candidates of a chunk: the start first, then the goal of those that hold at the
-    start)."""
+    """Keeps the IK solutions with |tau| <= tau_max under the loads of each goal; needs one at
+    every goal, searching the solution set of a goal where none of the kept ones holds (batched
+    over the candidates of a chunk, goal by goal: each for those that hold at the earlier
+    goals)."""
 
     name = "static"
     chunk = 64
@@ -292,35 +311,39 @@ class StaticStage(Stage):
     def evaluate(
         self, candidates: Sequence[Candidate], task: Task, context: Context
     ) -> list[Verdict]:
-        robots = [context.robot(c.composition) for c in candidates]
-        kept: list[dict[str, list[np.ndarray]]] = [{} for _ in candidates]
+        problems = [context.problem(c.composition, task) for c in candidates]
+        goals = problems[0].goals if problems else ()
+        kept: list[list[list[np.ndarray]]] = [[] for _ in candidates]
         margins: list[dict[str, float]] = [{} for _ in candidates]
         searched: list[dict[str, int]] = [{} for _ in candidates]
         rejected: dict[int, str] = {}
-        for label in ("start", "goal"):
+        for k, goal in enumerate(goals):
             overloaded = []
             for i, c in enumerate(candidates):
                 if i in rejected:
                     continue
-                solutions = c.q_start if label == "start" else c.q_goal
+                solutions = c.solutions[k]
                 assert solutions, "the kinematics stage passes only candidates with solutions"
-                peaks = [_peak(robots[i], task, q) for q in solutions]
-                kept[i][label] = [
-                    q for q, p in zip(solutions, peaks, strict=True) if p <= 1.0 + LIMIT_RTOL
-                ]
-                margins[i][label] = min(peaks)
-                if not kept[i][label]:
+                loads = problems[i].goal_loads(k)
+                peaks = [_peak(problems[i].robot, loads, q) for q in solutions]
+                kept[i].append(
+                    [q for q, p in zip(solutions, peaks, strict=True) if p <= 1.0 + LIMIT_RTOL]
+                )
+                margins[i][goal.label] = min(peaks)
+                if not kept[i][k]:
                     overloaded.append(i)
             for i, search in zip(
-                overloaded, self._search(overloaded, candidates, robots, task, label), strict=True
+                overloaded, self._search(overloaded, candidates, problems, k), strict=True
             ):
-                searched[i][label] = search.starts
+                searched[i][goal.label] = search.starts
                 if not search.found:
-                    solutions = candidates[i].q_start if label == "start" else candidates[i].q_goal
-                    rejected[i] = self._reason(robots[i], label, len(solutions), search)
+                    kept_count = len(candidates[i].solutions[k])
+                    rejected[i] = self._reason(problems[i], k, kept_count, search)
                 else:
-                    kept[i][label] = list(search.found)
-                    margins[i][label] = _peak(robots[i], task, search.found[0])
+                    kept[i][k] = list(search.found)
+                    margins[i][goal.label] = _peak(
+                        problems[i].robot, problems[i].goal_loads(k), search.found[0]
+                    )
         verdicts = []
         for i, c in enumerate(candidates):
             if i in rejected:
@@ -331,42 +354,45 @@ class StaticStage(Stage):
                 "static_relieved": len(searched[i]),
                 "static_search_starts": searched[i],
             }
-            changed = c.but(
-                q_start=tuple(kept[i]["start"]), q_goal=tuple(kept[i]["goal"]), data=data
-            )
-            verdicts.append(Verdict(True, "", changed))
+            verdicts.append(Verdict(True, "", c.with_solutions(kept[i], data=data)))
         return verdicts
 
     @staticmethod
     def _search(
         overloaded: list[int],
         candidates: Sequence[Candidate],
-        robots: list[Robot],
-        task: Task,
-        label: str,
+        problems: list[Problem],
+        goal: int,
     ) -> list[HoldSearch]:
-        """The load-aware search at one target for the candidates overloaded there: batched
-        for position targets without the modules' weight, one by one otherwise."""
+        """The load-aware search at one goal for the candidates overloaded there: batched
+        for position goals with one load without the modules' weight, one by one otherwise."""
+        if not overloaded:
+            return []
+        label = problems[overloaded[0]].goals[goal].label
         items = [
             (
-                robots[i],
-                candidates[i].q_start if label == "start" else candidates[i].q_goal,
-                seed_rng(task.seed, f"{candidates[i].name}/static/{label}"),
+                problems[i],
+                candidates[i].solutions[goal],
+                seed_rng(problems[i].seed, f"{candidates[i].name}/static/{label}"),
             )
             for i in overloaded
         ]
-        waypoint = task.start if label == "start" else task.goal
-        if waypoint.rpy is None and task.load_base[2] is None:
-            return search_holding_many(items, task, label)
-        return [search_holding(robot, task, label, sols, rng) for robot, sols, rng in items]
+        first = problems[overloaded[0]]
+        loads = first.goal_loads(goal)
+        if first.goals[goal].waypoint.rpy is None and len(loads) == 1 and loads[0].gravity is None:
+            return search_holding_many(items, goal)
+        return [search_holding(problem, goal, sols, rng) for problem, sols, rng in items]
 
     @staticmethod
-    def _reason(robot: Robot, label: str, kept: int, search: HoldSearch) -> str:
+    def _reason(problem: Problem, goal: int, kept: int, search: HoldSearch) -> str:
+        robot = problem.robot
         ratio = float(np.max(torque_ratio(search.tau, robot.effort)))
+        loads = problem.goal_loads(goal)
+        held = "the payload" if len(loads) == 1 else "both loads (before and after its change)"
         return (
-            f"static: no configuration found at the {label} that holds the payload after "
-            f"{kept} kept IK solutions, {search.starts} IK starts of a load-aware solution-set "
-            f"search ({search.method}) and {search.descents} null-space descents; the least "
-            f"loaded of {search.solutions} solutions: "
+            f"static: no configuration found at {problem.goals[goal].called} that holds {held} "
+            f"after {kept} kept IK solutions, {search.starts} IK starts of a load-aware "
+            f"solution-set search ({search.method}) and {search.descents} null-space descents; "
+            f"the least loaded of {search.solutions} solutions: "
             f"{describe_excess(robot, search.tau, f'(ratio {ratio:.3f})')}"
         )

@@ -40,12 +40,14 @@ class Waypoint:
         rpy: TCP orientation [rad] (URDF roll-pitch-yaw), or None for position only.
         tolerance: Largest position error accepted [m].
         orientation_tolerance: Largest orientation error accepted [rad].
+        name: A label for reasons (``goals[].name``; empty for the start and goal).
     """
 
     position: tuple[float, float, float]
     rpy: tuple[float, float, float] | None = None
     tolerance: float = 1e-4
     orientation_tolerance: float = 1e-3
+    name: str = ""
 
 
 @dataclass(frozen=True)
@@ -146,6 +148,16 @@ class Task:
         """
         gravity = self.vector_base(self.gravity) if self.module_gravity else None
         return self.vector_base(self.force), self.vector_base(self.moment), gravity
+
+    @property
+    def waypoints(self) -> tuple[Waypoint, ...]:
+        """The goals in order: the start, then the goal."""
+        return (self.start, self.goal)
+
+    @property
+    def segment_loads_base(self) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray | None], ...]:
+        """The load (as :attr:`load_base`) carried on each segment between consecutive goals."""
+        return (self.load_base,)
 
     def point_base(self, p_world: tuple[float, float, float] | np.ndarray) -> np.ndarray:
         """A world point in the base frame [m]."""

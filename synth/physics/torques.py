@@ -18,6 +18,8 @@ segment between two configurations within the limits stays within them.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from synth.model.task import Task
@@ -40,15 +42,46 @@ def unit(robot: Robot, joint: int) -> str:
     return "N" if robot.prismatic[joint] else "N m"
 
 
-def holding_torques(robot: Robot, task: Task, q: np.ndarray) -> np.ndarray:
-    """Joint torques/forces [N m | N] that hold the task's payload at q (base frame)."""
-    force, moment, gravity = task.load_base
-    return robot.static_torques(q, force, moment, gravity=gravity)
+@dataclass(frozen=True, eq=False)
+class Load:
+    """What the joints hold, in the robot's base axes (eqs. 4-5).
+
+    Attributes:
+        force: Force the payload exerts on the TCP [N], shape (3,).
+        moment: Moment the payload exerts on the TCP [N m], shape (3,).
+        gravity: Gravity [m/s^2] for the modules' own weight, or None without it.
+    """
+
+    force: np.ndarray
+    moment: np.ndarray
+    gravity: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, task: Task) -> Load:
+        """The task's payload (``Task.load_base``)."""
+        return cls(*task.load_base)
+
+    @property
+    def key(self) -> tuple[float, ...]:
+        """A hashable value of the load (equal loads, equal keys)."""
+        gravity = () if self.gravity is None else tuple(self.gravity.tolist())
+        return (*self.force.tolist(), *self.moment.tolist(), *gravity)
+
+    def describe(self) -> str:
+        """E.g. 'force [0, 0, -50] N, moment [0, 0, 0] N m' (base axes)."""
+        f = ", ".join(f"{v:g}" for v in self.force)
+        n = ", ".join(f"{v:g}" for v in self.moment)
+        return f"force [{f}] N, moment [{n}] N m"
 
 
-def holds_payload(robot: Robot, task: Task, q: np.ndarray) -> bool:
+def holding_torques(robot: Robot, load: Load, q: np.ndarray) -> np.ndarray:
+    """Joint torques/forces [N m | N] that hold the load at q (base frame)."""
+    return robot.static_torques(q, load.force, load.moment, gravity=load.gravity)
+
+
+def holds_payload(robot: Robot, load: Load, q: np.ndarray) -> bool:
     """|tau_i| <= tau_max_i for every joint at q (eq. 5's test, relative tolerance 1e-9)."""
-    tau = holding_torques(robot, task, q)
+    tau = holding_torques(robot, load, q)
     return bool(np.all(np.abs(tau) <= robot.effort * (1.0 + LIMIT_RTOL)))
 
 
@@ -65,22 +98,22 @@ def describe_excess(robot: Robot, tau: np.ndarray, where: str) -> str:
 
 
 class TorqueCertifier:
-    """The bound of the module docstring for one robot and task."""
+    """The bound of the module docstring for one robot and load."""
 
     @classmethod
-    def of(cls, robot: Robot, task: Task) -> TorqueCertifier:
-        """The robot's certifier for the task (kept in ``robot.cache``)."""
-        key = ("torque", id(task))
+    def of(cls, robot: Robot, load: Load) -> TorqueCertifier:
+        """The robot's certifier for the load (kept in ``robot.cache``)."""
+        key = ("torque", load.key)
         certifier = robot.cache.get(key)
         if certifier is None:
-            certifier = robot.cache[key] = cls(robot, task)
+            certifier = robot.cache[key] = cls(robot, load)
         assert isinstance(certifier, TorqueCertifier)
         return certifier
 
-    def __init__(self, robot: Robot, task: Task):
+    def __init__(self, robot: Robot, load: Load):
         self.robot = robot
-        self.task = task
-        force, moment, gravity = task.load_base
+        self.load = load
+        force, moment, gravity = load.force, load.moment, load.gravity
         radius = max(m.radius for m in robot.composition.modules) if robot.composition else 0.0
         self.f = float(np.linalg.norm(force))
         self.n = float(np.linalg.norm(moment))
@@ -119,8 +152,8 @@ class TorqueCertifier:
 
     def values(self, Q: np.ndarray) -> np.ndarray:
         """Torques [N m | N] at configurations Q, shape (k, nq)."""
-        force, moment, gravity = self.task.load_base
-        return self.robot.static_torques_many(Q, force, moment, gravity=gravity)
+        load = self.load
+        return self.robot.static_torques_many(Q, load.force, load.moment, gravity=load.gravity)
 
     def violates(self, tau: np.ndarray) -> np.ndarray:
         """Rows whose torques exceed the limits, shape (k,)."""
@@ -148,8 +181,8 @@ class TorqueCertifier:
         return ok
 
 
-def check_path(robot: Robot, task: Task, path: JointPath, dt: float) -> tuple[bool, str, float]:
-    """Limits at every sample of dt; torques certified over the whole path.
+def check_path(robot: Robot, load: Load, path: JointPath, dt: float) -> tuple[bool, str, float]:
+    """Limits at every sample of dt; torques under the load certified over the whole path.
 
     Returns:
         (ok, reason, peak sampled torque ratio max |tau_i| / tau_max_i).
@@ -167,7 +200,7 @@ def check_path(robot: Robot, task: Task, path: JointPath, dt: float) -> tuple[bo
             ),
             np.inf,
         )
-    certifier = TorqueCertifier.of(robot, task)
+    certifier = TorqueCertifier.of(robot, load)
     tau = certifier.values(Q)
     over = np.flatnonzero(certifier.violates(tau))
     if len(over):

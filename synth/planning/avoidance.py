@@ -21,12 +21,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from synth.model.targets import Target
-from synth.model.task import Task
-from synth.physics.collision import CollisionModel, Obstacle
+from synth.physics.collision import Obstacle
 from synth.physics.ik import draw_seeds, solve
 from synth.physics.path import JointPath
-from synth.physics.robot import Robot
-from synth.physics.torques import check_path
+from synth.physics.problem import Problem
 
 
 @dataclass(frozen=True)
@@ -96,13 +94,14 @@ def avoiding_points(
 
 
 def segment_ok(
-    robot: Robot, collisions: CollisionModel, task: Task, segment: JointPath, dt: float
+    problem: Problem, path: JointPath, dt: float, segment: int = 0
 ) -> tuple[bool, str, int]:
-    """(ok, reason, evaluations): limits and torques every dt, then certified free."""
-    ok, reason, _ = check_path(robot, task, segment, dt)
+    """(ok, reason, evaluations): limits and torques (the load of the task's ``segment``)
+    every dt, then certified free."""
+    ok, reason, _ = problem.check_path(path, dt, segment)
     if not ok:
         return False, reason, 0
-    check = collisions.check_path(segment, dt)
+    check = problem.collisions.check_path(path, dt)
     if not check.free:
         assert check.contact is not None
         return False, f"{check.contact.describe()} at t = {check.t:.3f}", check.samples
@@ -110,24 +109,25 @@ def segment_ok(
 
 
 def plan_avoiding(
-    robot: Robot,
-    collisions: CollisionModel,
-    task: Task,
+    problem: Problem,
     q_start: np.ndarray,
     q_goal: np.ndarray,
     rng: np.random.Generator,
     *,
     direct_holds: bool = False,
+    segment: int = 0,
 ) -> PlanResult:
-    """The paper's planner from q_start to q_goal (both verified IK solutions).
+    """The paper's planner from q_start to q_goal (verified IK solutions at the goals that
+    begin and end the task's ``segment``), under that segment's load.
 
     Args:
         direct_holds: The cubic path from q_start to q_goal is known to hold the torques
             (the path stage checked it), so it is not checked again.
     """
-    settings = task.planner
-    goal = task.target(task.goal).position
-    ik = task.ik_settings(task.goal)
+    robot, collisions, dt = problem.robot, problem.collisions, problem.dt
+    settings = problem.planner
+    end = problem.goals[segment + 1]
+    goal, ik = end.target.position, end.settings
     ee_radius = collisions.bodies[-1].radius
     waypoints = [np.asarray(q_start, dtype=float)]
     points: list[np.ndarray] = []
@@ -140,12 +140,12 @@ def plan_avoiding(
 
     while True:
         current = waypoints[-1]
-        segment = JointPath.cubic(current, q_goal)
-        check = collisions.check_path(segment, task.dt)
+        part = JointPath.cubic(current, q_goal)
+        check = collisions.check_path(part, dt)
         evaluations += check.samples
         if check.free:
             if not (direct_holds and len(waypoints) == 1):
-                ok, reason, _ = check_path(robot, task, segment, task.dt)
+                ok, reason, _ = problem.check_path(part, dt, segment)
                 if not ok:
                     return fail(f"segment {len(waypoints)} to the goal: {reason}")
             waypoints.append(np.asarray(q_goal, dtype=float))
@@ -181,9 +181,7 @@ def plan_avoiding(
                 continue
             solutions.sort(key=lambda q: float(np.max(np.abs(q - current))))
             q_int = solutions[0]
-            ok, why, n = segment_ok(
-                robot, collisions, task, JointPath.cubic(current, q_int), task.dt
-            )
+            ok, why, n = segment_ok(problem, JointPath.cubic(current, q_int), dt, segment)
             evaluations += n
             if ok:
                 waypoints.append(q_int)

@@ -21,10 +21,9 @@ from collections import Counter
 
 import numpy as np
 
-from synth.model.task import Task
-from synth.physics.collision import CollisionModel, Contact
+from synth.physics.collision import Contact
 from synth.physics.path import JointPath, cubic_blend
-from synth.physics.robot import Robot
+from synth.physics.problem import Problem
 from synth.physics.torques import check_path, describe_excess, holding_torques, holds_payload
 
 EDGE_STEP = 0.05
@@ -33,30 +32,35 @@ SCREEN = 4
 """The screen before an edge's certificate looks at every SCREEN-th sample."""
 
 
-def describe_state(robot: Robot, collisions: CollisionModel, task: Task, q: np.ndarray) -> str:
-    """Why q is not a valid state ('' when it is): its contact, or the payload it drops."""
+def describe_state(problem: Problem, q: np.ndarray, segment: int = 0) -> str:
+    """Why q is not a valid state of a segment ('' when it is): its contact, or the load it
+    drops."""
+    robot, load = problem.robot, problem.loads[segment]
     if not robot.within_limits(q):
         return "outside the joint limits"
-    contact: Contact | None = collisions.first_contact(q)
+    contact: Contact | None = problem.collisions.first_contact(q)
     if contact is not None:
         return contact.describe()
-    if not holds_payload(robot, task, q):
-        return describe_excess(robot, holding_torques(robot, task, q), "").rstrip()
+    if not holds_payload(robot, load, q):
+        return describe_excess(robot, holding_torques(robot, load, q), "").rstrip()
     return ""
 
 
 class EdgeChecker:
-    """State and edge validity for one robot and task, with a cache and an evaluation count.
+    """State and edge validity for one problem's segment (its load), with a cache and an
+    evaluation count.
 
     Attributes:
         evaluations: Configurations whose collision distances were computed so far.
         edge_failures: Why rejected edges failed, counted by the kind of failure.
     """
 
-    def __init__(self, robot: Robot, collisions: CollisionModel, task: Task):
-        self.robot = robot
-        self.collisions = collisions
-        self.task = task
+    def __init__(self, problem: Problem, segment: int = 0):
+        self.problem = problem
+        self.segment = segment
+        self.robot = robot = problem.robot
+        self.collisions = problem.collisions
+        self.load = problem.loads[segment]
         self.evaluations = 0
         self.edge_failures: Counter[str] = Counter()
         self._edges: dict[bytes, bool] = {}
@@ -83,7 +87,7 @@ class EdgeChecker:
         if d_world <= 0.0 or d_own <= 0.0:  # the closest pair, as CollisionModel.first_contact
             self._why[q.tobytes()] = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
             return False
-        if not holds_payload(self.robot, self.task, q):
+        if not holds_payload(self.robot, self.load, q):
             self._why[q.tobytes()] = None
             return False
         return True
@@ -94,11 +98,11 @@ class EdgeChecker:
         again)."""
         key = q.tobytes()
         if key not in self._why:
-            why = describe_state(self.robot, self.collisions, self.task, q)
+            why = describe_state(self.problem, q, self.segment)
             return failure_kind(why), why
         contact = self._why[key]
         if contact is None:  # collision-free, overloaded
-            why = describe_excess(self.robot, holding_torques(self.robot, self.task, q), "")
+            why = describe_excess(self.robot, holding_torques(self.robot, self.load, q), "")
             return failure_kind(why.rstrip()), why.rstrip()
         pair, clearance = contact
         why = self.collisions.contact(pair, clearance).describe()
@@ -134,7 +138,7 @@ class EdgeChecker:
                 self._count_contact(*((i_world, d_world) if d_world <= d_own else (i_own, d_own)))
                 return False
         for q in Q:  # after the collisions: most rejected edges collide
-            if not holds_payload(self.robot, self.task, q):
+            if not holds_payload(self.robot, self.load, q):
                 self.edge_failures["overloaded"] += 1
                 return False
         return True
@@ -171,7 +175,7 @@ class EdgeChecker:
             assert check.contact is not None
             self.edge_failures[failure_kind(check.contact.describe())] += 1
             return False
-        ok, reason, _ = check_path(self.robot, self.task, segment, 1.0 / steps)
+        ok, reason, _ = check_path(self.robot, self.load, segment, 1.0 / steps)
         if not ok:
             self.edge_failures[failure_kind(reason)] += 1
         return ok

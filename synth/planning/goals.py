@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.model.task import Task
+from synth.physics.problem import Goal
 from synth.physics.solutions import search_solutions
 from synth.planning.edges import EdgeChecker
 
@@ -68,33 +68,34 @@ class ConfigurationSet:
 
 def configuration_set(
     checker: EdgeChecker,
-    task: Task,
-    label: str,
+    goal: Goal,
     kept: Sequence[np.ndarray],
     rng: np.random.Generator,
+    label: str | None = None,
 ) -> ConfigurationSet:
     """The valid configurations at the task's start or goal: a search of the target's solution
     set (:func:`synth.physics.solutions.search_solutions`, from the kept solutions, random
     seeds and null-space walks) until POOL x ``goal_samples`` valid ones are found or its
     rounds end; ``goal_samples`` of them spread by :func:`spread`. Where fewer than
     ``goal_samples`` are valid (the solutions found collide or are overloaded), a second
-    search with ESCALATE times the seeds adds its distinct solutions."""
-    waypoint = task.start if label == "start" else task.goal
-    want = max(1, task.planner.goal_samples)
+    search with ESCALATE times the seeds adds its distinct solutions (``label``: how the set is
+    named in reasons, the goal's label by default; validity: ``checker``'s segment)."""
+    settings = checker.problem.planner
+    want = max(1, settings.goal_samples)
     search = functools.partial(
         search_solutions,
         checker.robot,
-        task.target(waypoint),
-        task.ik_settings(waypoint),
+        goal.target,
+        goal.settings,
         rng,
         POOL * want,
         starts=kept,
         accept=checker.state_ok,
     )
-    found = search(seeds=task.planner.goal_samples)
+    found = search(seeds=settings.goal_samples)
     accepted, rejected = list(found.accepted), list(found.rejected)
     if len(accepted) < want:
-        more = search(seeds=ESCALATE * task.planner.goal_samples)
+        more = search(seeds=ESCALATE * settings.goal_samples)
         accepted = _merge(accepted, more.accepted)
         rejected = _merge(rejected, more.rejected)
     failures: Counter[str] = Counter()
@@ -104,7 +105,7 @@ def configuration_set(
         failures[kind] += 1
         example = example or why
     return ConfigurationSet(
-        label,
+        goal.label if label is None else label,
         spread(accepted, want),
         len(accepted),
         len(accepted) + len(rejected),

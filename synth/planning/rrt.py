@@ -14,11 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from synth.model.targets import Target
-from synth.model.task import Task
-from synth.physics.collision import CollisionModel
 from synth.physics.ik import solve_from
 from synth.physics.path import JointPath
-from synth.physics.robot import Robot
+from synth.physics.problem import Problem
 from synth.physics.torques import holds_payload
 from synth.planning.avoidance import PlanResult, segment_ok
 
@@ -91,23 +89,19 @@ class _Tree:
 
 
 def ts_rrt(
-    robot: Robot,
-    collisions: CollisionModel,
-    task: Task,
-    q_start: np.ndarray,
-    rng: np.random.Generator,
+    problem: Problem, q_start: np.ndarray, rng: np.random.Generator, segment: int = 0
 ) -> PlanResult:
-    """Grow a TS-RRT from q_start to the task's goal.
+    """Grow a TS-RRT from q_start to the goal that ends the task's ``segment``, under that
+    segment's load.
 
     As in the paper, each new configuration is checked (collision-free, torques within the
     limits) when it joins the tree; the joint-space edges are certified lazily, only those on
     a branch that reaches the goal, and a branch whose edge fails loses the subtree below it.
     """
-    settings = task.planner
+    robot, settings = problem.robot, problem.planner
     assert robot.composition is not None
-    target = task.target(task.goal)
+    target, ik = problem.goals[segment + 1].target, problem.goals[segment + 1].settings
     goal = target.position
-    ik = task.ik_settings(task.goal)
     radius = robot.composition.reach_length
     tree = _Tree(settings.rrt_max_nodes + 2)
     tree.add(robot.tcp_position(q_start), np.asarray(q_start, dtype=float), -1)
@@ -125,17 +119,17 @@ def ts_rrt(
         p_new = tree.points[near] + step * min(1.0, settings.rrt_step / distance)
         q_new, _, _, ok = solve_from(robot, Target(p_new), tree.configurations[near], ik)
         evaluations += 1
-        if not ok or not _configuration_ok(robot, collisions, task, q_new):
+        if not ok or not _configuration_ok(problem, segment, q_new):
             continue
         new = tree.add(robot.tcp_position(q_new), q_new, near)
         if float(np.linalg.norm(tree.points[new] - goal)) > settings.rrt_step:
             continue
         q_goal, _, _, ok = solve_from(robot, target, q_new, ik)  # with its orientation
         evaluations += 1
-        if not ok or not _configuration_ok(robot, collisions, task, q_goal):
+        if not ok or not _configuration_ok(problem, segment, q_goal):
             continue
         end = tree.add(robot.tcp_position(q_goal), q_goal, new)
-        failed, n = _first_failing_edge(robot, collisions, task, tree, end)
+        failed, n = _first_failing_edge(problem, segment, tree, end)
         evaluations += n
         if failed < 0:
             goal_node = end
@@ -153,14 +147,13 @@ def ts_rrt(
     return PlanResult(True, "", JointPath(np.array(chain)), cloud, tree.edges(), evaluations)
 
 
-def _configuration_ok(robot: Robot, collisions: CollisionModel, task: Task, q: np.ndarray) -> bool:
-    """A new node: collision-free, and the joints hold the payload."""
-    return collisions.first_contact(q) is None and holds_payload(robot, task, q)
+def _configuration_ok(problem: Problem, segment: int, q: np.ndarray) -> bool:
+    """A new node: collision-free, and the joints hold the segment's load."""
+    load = problem.loads[segment]
+    return problem.collisions.first_contact(q) is None and holds_payload(problem.robot, load, q)
 
 
-def _first_failing_edge(
-    robot: Robot, collisions: CollisionModel, task: Task, tree: _Tree, end: int
-) -> tuple[int, int]:
+def _first_failing_edge(problem: Problem, segment: int, tree: _Tree, end: int) -> tuple[int, int]:
     """(the child node of the first edge from the root to ``end`` that fails, or -1;
     evaluations)."""
     evaluations = 0
@@ -168,8 +161,8 @@ def _first_failing_edge(
         if node in tree.certified:
             continue
         parent = tree.parents[node]
-        segment = JointPath.cubic(tree.configurations[parent], tree.configurations[node])
-        ok, _, n = segment_ok(robot, collisions, task, segment, SEGMENT_DT)
+        edge = JointPath.cubic(tree.configurations[parent], tree.configurations[node])
+        ok, _, n = segment_ok(problem, edge, SEGMENT_DT, segment)
         evaluations += n + 2
         if not ok:
             return node, evaluations
