@@ -37,7 +37,7 @@ from synth.model.targets import FREE, IKSettings, Target, per_axis
 from synth.model.task import Task, Waypoint
 from synth.physics.ik import draw_seeds, solve, verify
 from synth.physics.robot import Robot
-from synth.physics.torques import holds_payload
+from synth.physics.torques import Load, holds_payload
 
 
 def main() -> None:
@@ -135,7 +135,7 @@ def main() -> None:
                     seeds=seeds,
                     max_solutions=args.seeds,
                 )
-                if not any(holds_payload(robot, task, q) for q in solutions):
+                if not any(holds_payload(robot, Load.of(task), q) for q in solutions):
                     both = False
                     break
             if both:

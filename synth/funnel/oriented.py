@@ -26,9 +26,9 @@ from synth.model.targets import (
     orientation_error,
     per_axis,
 )
-from synth.model.task import Waypoint
 from synth.physics.chain import ChainBatch
 from synth.physics.ik import solve_batch_pose
+from synth.physics.problem import Goal
 
 
 @dataclass(frozen=True)
@@ -102,17 +102,17 @@ def screen_oriented(
     return solutions, misses
 
 
-def misturned_reason(label: str, waypoint: Waypoint, turn: Turn, seeds: int) -> str:
-    """The reason for an oriented target whose position is reached but no screened solution
+def misturned_reason(goal: Goal, turn: Turn, seeds: int) -> str:
+    """The reason for an oriented goal whose position is reached but no screened solution
     meets its orientation, the errors in the tolerance's form."""
-    tol = waypoint.orientation_tolerance
+    tol = goal.settings.orientation_tolerance
     return (
-        f"kinematics: no IK solution at the {label} meets its orientation within the joint "
+        f"kinematics: no IK solution at {goal.called} meets its orientation within the joint "
         f"limits: {turn.reached} of {seeds} seeds reach its position, the least turned of "
-        f"them {describe_error(turn.turn, tol)} from the {label}'s orientation "
+        f"them {describe_error(turn.turn, tol)} from {goal.called}'s orientation "
         f"(tolerance {describe_tolerance(tol)}); the best of {2 * seeds} starts of the "
         f"position and orientation screen ends {turn.position:.4f} m away (tolerance "
-        f"{waypoint.tolerance:g} m), turned {describe_error(turn.rotation, tol)}"
+        f"{goal.settings.tolerance:g} m), turned {describe_error(turn.rotation, tol)}"
     )
 
 
