@@ -65,24 +65,26 @@ class Portable:
     q_goal: tuple[np.ndarray, ...] = ()
     waypoints: np.ndarray | None = None
     data: dict[str, Any] = field(default_factory=dict)
+    q_via: tuple[tuple[np.ndarray, ...], ...] = ()
 
     @classmethod
     def of(cls, candidate: Candidate) -> Portable:
         path = candidate.path.waypoints if candidate.path is not None else None
-        return cls(
-            candidate.composition.index, candidate.q_start, candidate.q_goal, path, candidate.data
-        )
+        c = candidate
+        return cls(c.composition.index, c.q_start, c.q_goal, path, c.data, c.q_via)
 
     def encode(self) -> bytes:
         """Exact bytes of the candidate for the store (numpy arrays bit for bit)."""
-        fields = (self.index, self.q_start, self.q_goal, self.waypoints, self.data)
+        fields: tuple[Any, ...] = (self.index, self.q_start, self.q_goal, self.waypoints, self.data)
+        if self.q_via:  # goal sequences only: a two-goal candidate's bytes stay as they were
+            fields += (self.q_via,)
         return pickle.dumps(fields, protocol=5)
 
     @classmethod
     def decode(cls, blob: bytes) -> Portable:
         """The candidate of :meth:`encode`; only numpy arrays and builtins are rebuilt."""
-        index, q_start, q_goal, waypoints, data = _ArraysOnly(io.BytesIO(blob)).load()
-        return cls(index, q_start, q_goal, waypoints, data)
+        fields = _ArraysOnly(io.BytesIO(blob)).load()
+        return cls(*fields)
 
 
 class _ArraysOnly(pickle.Unpickler):
@@ -146,6 +148,8 @@ def record_of(verdict: Verdict, stage: str, passed: bool) -> Record:
         data["q_start"] = [q.tolist() for q in c.q_start]
     if c.q_goal:
         data["q_goal"] = [q.tolist() for q in c.q_goal]
+    if c.q_via:
+        data["q_via"] = [[q.tolist() for q in kept] for kept in c.q_via]
     if c.path is not None:
         data["path_waypoints"] = c.path.waypoints.tolist()
     return Record(
@@ -197,6 +201,7 @@ class Worker:
                 p.q_goal,
                 None if p.waypoints is None else JointPath(p.waypoints),
                 p.data,
+                p.q_via,
             )
             for p in unit.candidates
         ]

@@ -59,6 +59,8 @@ LARGE_TOLERANCE = Bound(1e-9, 1.0, "m")
 ORIENTATION_TOLERANCE = Bound(1e-9, 0.1, "rad")
 LARGE_ORIENTATION_TOLERANCE = Bound(1e-9, math.pi, "rad")
 MAX_OBSTACLES = 1000
+MAX_GOALS = 64
+"""Most goals of a task's ``[[goals]]``."""
 MAX_SAMPLES = 100_001  # path samples per path at the fine re-check: 1 / dt * check_factor + 1
 MAX_COMPOSITIONS = 5_000_000
 MAX_NAME = 200  # characters of a task or obstacle name
@@ -72,6 +74,10 @@ TASK_BOUNDS: dict[str, Bound] = {
     "start.rpy[]": Bound(-2 * math.pi, 2 * math.pi, "rad"),
     "goal.position[]": Bound(-MAX_COORDINATE, MAX_COORDINATE, "m"),
     "goal.rpy[]": Bound(-2 * math.pi, 2 * math.pi, "rad"),
+    "goals[].position[]": Bound(-MAX_COORDINATE, MAX_COORDINATE, "m"),
+    "goals[].rpy[]": Bound(-2 * math.pi, 2 * math.pi, "rad"),
+    "goals[].pick.force[]": Bound(-1e6, 1e6, "N"),
+    "goals[].pick.moment[]": Bound(-1e6, 1e6, "N m"),
     "payload.force[]": Bound(-1e6, 1e6, "N"),
     "payload.moment[]": Bound(-1e6, 1e6, "N m"),
     "payload.gravity[]": Bound(-100.0, 100.0, "m/s^2"),
@@ -110,7 +116,7 @@ def task_bound(field: str, *, large_tolerance: bool = False) -> Bound | None:
     """The bound of a task field (``obstacles[2].radius`` -> ``obstacles[].radius``)."""
     key = re.sub(r"\[\d+\]", "[]", field)
     last = key.rsplit(".", 1)[-1]
-    if last in _TOLERANCES and key.split(".")[0] in ("ik", "start", "goal"):
+    if last in _TOLERANCES and key.split(".")[0] in ("ik", "start", "goal", "goals[]"):
         normal, large = _TOLERANCES[last]
         return large if large_tolerance else normal
     return TASK_BOUNDS.get(key)
@@ -130,22 +136,24 @@ def check_task(task: Task) -> None:
             the base, or more path samples than :data:`MAX_SAMPLES`.
     """
     source = task.source
-    gap = math.dist(task.start.position, task.goal.position)
-    if gap <= task.start.tolerance + task.goal.tolerance and (
-        task.start.rpy is None or task.start.rpy == task.goal.rpy
-    ):
-        raise TaskError(
-            source,
-            "goal.position",
-            f"equals the start (distance {gap:.3g} m within the tolerances); "
-            "a task moves the payload somewhere",
-        )
-    for label in ("start", "goal"):
-        distance = task.distance_to_start if label == "start" else task.distance_to_goal
+    goals = task.waypoints
+    for k in range(1, len(goals)):
+        a, b = goals[k - 1], goals[k]
+        gap = math.dist(a.position, b.position)
+        if gap <= a.tolerance + b.tolerance and (a.rpy is None or a.rpy == b.rpy):
+            before = "the start" if not task.sequence else f"goals[{k - 1}]"
+            raise TaskError(
+                source,
+                f"{task.goal_field(k)}.position",
+                f"equals {before} (distance {gap:.3g} m within the tolerances); "
+                "a task moves the payload somewhere",
+            )
+    for k, w in enumerate(goals):
+        distance = math.dist(w.position, task.base_position)
         if distance < 1e-3:
             raise TaskError(
                 source,
-                f"{label}.position",
+                f"{task.goal_field(k)}.position",
                 f"is at the base position ({distance:.3g} m from it); no TCP can be there",
             )
     for i, solid in enumerate(task.obstacles):

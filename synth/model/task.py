@@ -3,6 +3,16 @@
 A task is read from TOML (``synth task --write FILE`` writes the built-in one to start from).
 World-frame quantities are converted into the robot's base frame by the ``*_base`` helpers.
 Every problem in a task file raises one :class:`~synth.exceptions.TaskError` naming the field.
+
+The TCP visits a sequence of goals: either ``[[goals]]`` (an ordered array of tables, at least
+two: ``position``, optional ``rpy``, ``tolerance``, ``orientation_tolerance``, ``name``, and a
+payload change, ``pick = { force = [...], moment = [...] }`` to take the payload up there or
+``place = true`` to put it down), or the paper's ``[start]`` and ``[goal]``, which are the
+two-goal case and keep working unchanged: the task of a ``[start]``/``[goal]`` file equals the
+task of its ``[[goals]]`` rewrite with the same ``[payload]``. ``[payload]`` gives the load
+carried from the first goal on (and the modules' own weight); a file with both forms is refused.
+The load of segment k (goal k to goal k+1) is the one held after goal k's change; at a goal
+where it changes, the joints must hold both the load before and the load after.
 """
 
 from __future__ import annotations
@@ -21,7 +31,7 @@ import numpy as np
 from synth.exceptions import TaskError
 from synth.model.costs import DEFAULT_OBJECTIVE, Objective, parse_objective
 from synth.model.files import MAX_TASK_BYTES, read_utf8
-from synth.model.limits import MAX_NAME, MAX_OBSTACLES, check_task, task_bound
+from synth.model.limits import MAX_GOALS, MAX_NAME, MAX_OBSTACLES, check_task, task_bound
 from synth.model.shapes import SHAPES, Box, Capsule, Cylinder, Floor, Shape, Sphere
 from synth.model.targets import IKSettings, Target
 from synth.model.transforms import rpy_matrix, transform
@@ -41,6 +51,9 @@ class Waypoint:
         tolerance: Largest position error accepted [m].
         orientation_tolerance: Largest orientation error accepted [rad].
         name: A label for reasons (``goals[].name``; empty for the start and goal).
+        pick: (force [N], moment [N m]) of a payload taken up at this goal (world frame), or
+            None; it is carried on the segments after it until a ``place``.
+        place: The payload carried is put down at this goal.
     """
 
     position: tuple[float, float, float]
@@ -48,6 +61,8 @@ class Waypoint:
     tolerance: float = 1e-4
     orientation_tolerance: float = 1e-3
     name: str = ""
+    pick: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
+    place: bool = False
 
 
 @dataclass(frozen=True)
@@ -111,6 +126,9 @@ class Task:
         seed: Seed of every random choice (IK seeds, RRT samples).
         source: Where the task came from (a path, or ``<built-in>``).
         objective: How survivors are ranked (``[objective]``, :mod:`synth.model.costs`).
+        via: The goals between the start and the last goal, in order (``[[goals]]``).
+        sequence: The task file gave ``[[goals]]`` (reasons name ``goals[k]``), not
+            ``[start]``/``[goal]``; not part of the task's value.
     """
 
     name: str
@@ -132,6 +150,8 @@ class Task:
     source: str = field(default="<task>", compare=False)
     objective: Objective = DEFAULT_OBJECTIVE
     floor: Floor | None = None
+    via: tuple[Waypoint, ...] = ()
+    sequence: bool = field(default=False, compare=False)
 
     # ---------------------------------------------------------------- frames
 
@@ -151,13 +171,42 @@ class Task:
 
     @property
     def waypoints(self) -> tuple[Waypoint, ...]:
-        """The goals in order: the start, then the goal."""
-        return (self.start, self.goal)
+        """The goals in order: the start, the via goals, the (last) goal."""
+        return (self.start, *self.via, self.goal)
+
+    def goal_field(self, k: int) -> str:
+        """How an error names goal k: ``goals[k]``, or ``start``/``goal`` in the older form."""
+        if self.sequence:
+            return f"goals[{k}]"
+        return "start" if k == 0 else "goal"
+
+    @property
+    def phase_wrenches(self) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        """(force [N], moment [N m]) in the world frame before the first goal (``[payload]``)
+        and after each goal's change: ``len(waypoints) + 1`` entries."""
+        wrench = (np.asarray(self.force, dtype=float), np.asarray(self.moment, dtype=float))
+        phases = [wrench]
+        for w in self.waypoints:
+            if w.pick is not None:
+                wrench = (np.asarray(w.pick[0], dtype=float), np.asarray(w.pick[1], dtype=float))
+            elif w.place:
+                wrench = (np.zeros(3), np.zeros(3))
+            phases.append(wrench)
+        return tuple(phases)
+
+    @cached_property
+    def phase_loads_base(self) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray | None], ...]:
+        """The loads (as :attr:`load_base`) of :attr:`phase_wrenches`: before the first goal,
+        then after each goal (segment k carries entry k + 1)."""
+        gravity = self.vector_base(self.gravity) if self.module_gravity else None
+        return tuple(
+            (self.vector_base(f), self.vector_base(n), gravity) for f, n in self.phase_wrenches
+        )
 
     @property
     def segment_loads_base(self) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray | None], ...]:
         """The load (as :attr:`load_base`) carried on each segment between consecutive goals."""
-        return (self.load_base,)
+        return self.phase_loads_base[1:-1]
 
     def point_base(self, p_world: tuple[float, float, float] | np.ndarray) -> np.ndarray:
         """A world point in the base frame [m]."""
@@ -275,6 +324,7 @@ _TOP = {
     "base",
     "start",
     "goal",
+    "goals",
     "payload",
     "obstacles",
     "path",
@@ -373,12 +423,29 @@ class _Parser:
         x, y, z = (self.number(v, f"{name}[{i}]") for i, v in enumerate(value))
         return (x, y, z)
 
-    def waypoint(self, data: Any, name: str, ik: IKSettings) -> Waypoint:
+    def waypoint(self, data: Any, name: str, ik: IKSettings, sequence: bool = False) -> Waypoint:
+        keys = {"position", "rpy", "tolerance", "orientation_tolerance"}
         t = self.table(
-            data, name, {"position", "rpy", "tolerance", "orientation_tolerance"}, {"position"}
+            data, name, keys | ({"name", "pick", "place"} if sequence else set()), {"position"}
         )
         rpy = self.vector(t["rpy"], f"{name}.rpy") if "rpy" in t else None
+        pick = None
+        if "pick" in t:
+            if "place" in t:
+                raise self.fail(
+                    f"{name}.place", "a goal either picks or places the payload, not both"
+                )
+            p = self.table(t["pick"], f"{name}.pick", {"force", "moment"}, {"force"})
+            moment = self.vector(p.get("moment", [0.0, 0.0, 0.0]), f"{name}.pick.moment")
+            pick = (self.vector(p["force"], f"{name}.pick.force"), moment)
+        if "place" in t and t["place"] is not True:
+            raise self.fail(
+                f"{name}.place", f"must be true (omit it for no change), got {_short(t['place'])}"
+            )
         return Waypoint(
+            name=self.string(t.get("name", ""), f"{name}.name"),
+            pick=pick,
+            place="place" in t,
             position=self.vector(t["position"], f"{name}.position"),
             rpy=rpy,
             tolerance=self.number(
@@ -431,8 +498,50 @@ class _Parser:
         t = self.table(data, "floor", {"height"})
         return Floor(self.number(t.get("height", 0.0), "floor.height"))
 
+    def goals(
+        self, top: Mapping[str, Any], ik: IKSettings, held: bool
+    ) -> tuple[list[tuple[str, Waypoint]], bool]:
+        """The goals as (field, waypoint), and whether the file gave ``[[goals]]``; ``held``:
+        the ``[payload]`` is carried from the first goal on."""
+        if "goals" not in top:
+            for key in ("start", "goal"):
+                if key not in top:
+                    raise self.fail(key, "is required (or give the goals as [[goals]])")
+            return [
+                ("start", self.waypoint(top["start"], "start", ik)),
+                ("goal", self.waypoint(top["goal"], "goal", ik)),
+            ], False
+        if "start" in top or "goal" in top:
+            key = "start" if "start" in top else "goal"
+            raise self.fail(
+                key,
+                "give the goals either as [[goals]] or as [start] and [goal], not both "
+                "([start] and [goal] are goals[0] and goals[1])",
+            )
+        data = top["goals"]
+        if not isinstance(data, list) or not all(isinstance(g, Mapping) for g in data):
+            raise self.fail("goals", "must be an array of tables ([[goals]])")
+        if not 2 <= len(data) <= MAX_GOALS:
+            raise self.fail(
+                "goals", f"holds {len(data)} goals; a task has 2 to {MAX_GOALS} (the start first)"
+            )
+        out = []
+        for k, entry in enumerate(data):
+            name = f"goals[{k}]"
+            w = self.waypoint(entry, name, ik, sequence=True)
+            if w.pick is not None and held:
+                raise self.fail(
+                    f"{name}.pick",
+                    "the payload is still held here; place it at an earlier goal first",
+                )
+            if w.place and not held:
+                raise self.fail(f"{name}.place", "no payload is held here to place")
+            held = (held or w.pick is not None) and not w.place
+            out.append((name, w))
+        return out, True
+
     def task(self, data: Mapping[str, Any]) -> Task:
-        top = self.table(data, "", _TOP, {"start", "goal"})
+        top = self.table(data, "", _TOP)
         name = self.string(top.get("name", "task"), "name")
         seed = self.integer(top.get("seed", 0), "seed", 0)
 
@@ -476,12 +585,13 @@ class _Parser:
         base = self.table(top.get("base", {}), "base", {"position", "rpy"})
         base_position = self.vector(base.get("position", [0.0, 0.0, 0.0]), "base.position")
         base_rpy = self.vector(base.get("rpy", [0.0, 0.0, 0.0]), "base.rpy")
-        start = self.waypoint(top["start"], "start", ik)
-        goal = self.waypoint(top["goal"], "goal", ik)
-
         payload = self.table(
             top.get("payload", {}), "payload", {"force", "moment", "module_gravity", "gravity"}
         )
+        force = self.vector(payload.get("force", [0.0, 0.0, 0.0]), "payload.force")
+        moment = self.vector(payload.get("moment", [0.0, 0.0, 0.0]), "payload.moment")
+        goals, sequence = self.goals(top, ik, held=any(force) or any(moment))
+        start, goal = goals[0][1], goals[-1][1]
         module_gravity = payload.get("module_gravity", False)
         if not isinstance(module_gravity, bool):
             raise self.fail(
@@ -497,7 +607,7 @@ class _Parser:
             )
         obstacles = tuple(self.obstacle(o, f"obstacles[{i}]") for i, o in enumerate(obstacles_data))
         floor = self.floor(top["floor"]) if "floor" in top else None
-        for label, wp in (("start", start), ("goal", goal)):
+        for label, wp in goals:
             for i, solid in enumerate(obstacles):
                 gap = float(solid.distance(wp.position)[0])
                 if gap < 0.0:
@@ -595,8 +705,8 @@ class _Parser:
             base_rpy=base_rpy,
             start=start,
             goal=goal,
-            force=self.vector(payload.get("force", [0.0, 0.0, 0.0]), "payload.force"),
-            moment=self.vector(payload.get("moment", [0.0, 0.0, 0.0]), "payload.moment"),
+            force=force,
+            moment=moment,
             module_gravity=module_gravity,
             gravity=self.vector(payload.get("gravity", [0.0, 0.0, -9.81]), "payload.gravity"),
             obstacles=obstacles,
@@ -613,6 +723,8 @@ class _Parser:
                 else DEFAULT_OBJECTIVE
             ),
             floor=floor,
+            via=tuple(w for _, w in goals[1:-1]),
+            sequence=sequence,
         )
 
 

@@ -56,22 +56,24 @@ class Problem:
         robot: The composition's Pinocchio robot.
         task: The task it was built from (settings: dt, seed, planner, IK).
         goals: The goals in order; a path runs through them segment by segment.
-        loads: The load carried on each segment ``k`` (goal ``k`` to goal ``k + 1``), base axes.
+        phases: The load held before the first goal, then after each goal's change (base axes,
+            ``len(goals) + 1`` entries): segment ``k`` (goal ``k`` to goal ``k + 1``) carries
+            ``phases[k + 1]``, goal ``k`` holds ``phases[k]`` and ``phases[k + 1]``.
         obstacles: The task's obstacles and floor in the base frame.
     """
 
     robot: Robot
     task: Task
     goals: tuple[Goal, ...]
-    loads: tuple[Load, ...]
+    phases: tuple[Load, ...]
     obstacles: tuple[Obstacle, ...]
 
     @classmethod
     def of(cls, robot: Robot, task: Task) -> Problem:
         """The problem of ``robot`` for ``task``."""
-        loads = tuple(Load(*load) for load in task.segment_loads_base)
+        phases = tuple(Load(*load) for load in task.phase_loads_base)
         obstacles = tuple(base_obstacles(task.obstacles, task.floor, task.T_world_base))
-        return cls(robot, task, task_goals(task), loads, obstacles)
+        return cls(robot, task, task_goals(task), phases, obstacles)
 
     # ---------------------------------------------------------------- settings
 
@@ -113,6 +115,11 @@ class Problem:
         return self.goals[-1]
 
     @property
+    def loads(self) -> tuple[Load, ...]:
+        """The load carried on each segment, in order."""
+        return self.phases[1:-1]
+
+    @property
     def load(self) -> Load:
         """The load of the first segment (the only one of a two-goal task)."""
         return self.loads[0]
@@ -127,13 +134,9 @@ class Problem:
     # ---------------------------------------------------------------- loads
 
     def goal_loads(self, goal: int) -> tuple[Load, ...]:
-        """The distinct loads held at a goal: the arriving segment's and the leaving one's."""
-        near = [s for s in (goal - 1, goal) if 0 <= s < self.segments]
-        out: list[Load] = []
-        for s in near:
-            if not any(load.key == self.loads[s].key for load in out):
-                out.append(self.loads[s])
-        return tuple(out)
+        """The distinct loads held at a goal: before its payload change and after it."""
+        before, after = self.phases[goal], self.phases[goal + 1]
+        return (before,) if before.key == after.key else (before, after)
 
     def holds_at(self, goal: int, q: np.ndarray) -> bool:
         """The joints hold every load of the goal at q (eq. 5)."""
