@@ -61,7 +61,7 @@ def main() -> None:
     for composition in sample:
         robot = Robot.from_composition(composition)
         found = True
-        for waypoint in (task.start, task.goal):
+        for waypoint in task.waypoints:
             seeds = draw_seeds(robot.lower, robot.upper, args.seeds, rng)
             if not solve(
                 robot,
@@ -100,7 +100,7 @@ def main() -> None:
         for composition in (overloaded[i] for i in picks):
             robot = Robot.from_composition(composition)
             both = True
-            for waypoint in (task.start, task.goal):
+            for waypoint in task.waypoints:
                 seeds = draw_seeds(robot.lower, robot.upper, args.seeds, rng)
                 solutions = solve(
                     robot,

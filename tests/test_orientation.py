@@ -18,8 +18,15 @@ from synth.physics.robot import Robot
 NAME = "B-J1-L1-J1-L1-J1-L1-EE1"  # 4 DOF: three turns about the chain's axis and the EE's
 
 
-def test_a_composition_that_fails_only_the_orientation(library):
+
+def _pick_and_place() -> Task:
+    """The pick-place task's pick and oriented place, as a two-goal task."""
     task = Task.built_in("pick-place")
+    start, goal = replace(task.start, name=""), replace(task.via[0], name="")
+    return replace(task, start=start, goal=goal, via=())
+
+def test_a_composition_that_fails_only_the_orientation(library):
+    task = _pick_and_place()
     assert task.goal.rpy is not None and task.start.rpy is None
     candidate = Candidate(parse_composition(NAME, library))
     (oriented,) = KinematicsStage().evaluate([candidate], task, Context())
@@ -51,7 +58,7 @@ def test_ts_rrt_ends_at_an_oriented_goal(library):
     from synth.physics.problem import Problem
     from synth.planning.rrt import ts_rrt
 
-    task = replace(Task.built_in("pick-place"), obstacles=(), floor=None)
+    task = replace(_pick_and_place(), obstacles=(), floor=None)
     candidate = Candidate(parse_composition("B-J1-L3-J1-L3-J1-L1-J1-L1-J1-L3-EE1", library))
     context = Context()
     (kept,) = KinematicsStage().evaluate([candidate], task, context)

@@ -64,8 +64,13 @@ def verdict_terms(
         data: The record's data (unused by the terms so far; for terms from the stages).
     """
     robot, task = problem.robot, problem.task
-    _, Q = path.sample(task.dt)
-    tau = fine_torques(robot, problem.load, Q)
+    times, Q = path.sample(task.dt)
+    planned = data.get("obstacles")
+    stops = planned.get("goal_waypoints") if isinstance(planned, Mapping) else None
+    segment = problem.segment_at(path, stops, times)
+    tau = np.zeros_like(Q)
+    for k in np.unique(segment):  # each sample under its segment's load
+        tau[segment == k] = fine_torques(robot, problem.loads[k], Q[segment == k])
     ratio = torque_ratio(tau, robot.effort).max(axis=1)
     dq = np.diff(Q, axis=0)
     energy = float(np.abs(0.5 * (tau[1:] + tau[:-1]) * dq).sum())

@@ -18,8 +18,10 @@ The planners certify their paths between samples, so a violation here is a bug a
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -36,7 +38,7 @@ from synth.physics.solutions import solution_pairs
 from synth.physics.torques import LIMIT_RTOL, Load, holding_torques, torque_ratio
 from synth.planning.avoidance import PlanResult, plan_avoiding
 from synth.planning.edges import EdgeChecker
-from synth.planning.goals import ConfigurationSet, configuration_set
+from synth.planning.goals import ConfigurationSet, configuration_set, fixed_set
 from synth.planning.ompl import LABELS, load_ompl, plan_between
 from synth.planning.rrt import ts_rrt
 
@@ -100,7 +102,30 @@ def verify_path(problem: Problem, path: JointPath, segment: int = 0) -> dict[str
     }
 
 
-def start_pair(candidate: Candidate, problem: Problem) -> tuple[np.ndarray, np.ndarray, bool] | str:
+@dataclass(frozen=True)
+class Leg:
+    """Which segment of the task a plan is for.
+
+    Attributes:
+        segment: Its index (0 for a two-goal task).
+        sequence: The task has more than one segment (its planners' seeds and sets differ).
+        own_holds: The cubic path of the candidate's own pair (``candidate.path``'s ends) is
+            known to hold the torques (the path stage checked it).
+    """
+
+    segment: int = 0
+    sequence: bool = False
+    own_holds: bool = True
+
+    def tag(self, name: str) -> str:
+        """A generator's name: the composition's for the first segment, with the segment's
+        number for the later ones (a two-goal task's seeds are unchanged)."""
+        return name if self.segment == 0 else f"{name}:segment {self.segment + 1}"
+
+
+def start_pair(
+    candidate: Candidate, problem: Problem, leg: Leg = Leg()
+) -> tuple[np.ndarray, np.ndarray, bool] | str:
     """(q_start, q_goal, whether their cubic path holds the torques) for both planners, or
     why there is no such pair.
 
@@ -108,7 +133,8 @@ def start_pair(candidate: Candidate, problem: Problem) -> tuple[np.ndarray, np.n
     are collision-free and whose cubic path holds the torques is taken, else the first
     collision-free one (the planner's via points may still hold them). The path stage tried
     the pairs in the same order and stopped at the first that holds, so the pairs before its
-    choice are known not to hold and are not checked again.
+    choice are known not to hold and are not checked again (for a two-goal task; a goal
+    sequence's search tries pairs in another order, so every pair but its own is checked).
     """
     contacts: dict[int, Any] = {}
 
@@ -120,15 +146,16 @@ def start_pair(candidate: Candidate, problem: Problem) -> tuple[np.ndarray, np.n
     assert candidate.path is not None
     chosen = candidate.path.waypoints[0], candidate.path.waypoints[-1]
     fallback = None
-    before_choice = True
+    before_choice = not leg.sequence
     for q_s, q_g in solution_pairs(candidate.q_start, candidate.q_goal):
         own = np.array_equal(q_s, chosen[0]) and np.array_equal(q_g, chosen[1])
         before_choice = before_choice and not own
         if contact(q_s) is not None or contact(q_g) is not None:
             continue
-        if own:
+        if own and leg.own_holds:
             return q_s, q_g, True  # the path stage's own pair: its cubic path holds
-        if not before_choice and problem.check_path(JointPath.cubic(q_s, q_g))[0]:
+        cubic = JointPath.cubic(q_s, q_g)
+        if not before_choice and problem.check_path(cubic, segment=leg.segment)[0]:
             return q_s, q_g, True
         fallback = fallback or (q_s, q_g, False)
     if fallback is not None:
@@ -179,31 +206,90 @@ class ObstaclesStage(PerCandidateStage):
     def evaluate_one(self, candidate: Candidate, task: Task, context: Context) -> Verdict:
         problem = context.problem(candidate.composition, task)
         assert candidate.path is not None, "the path stage passes only candidates with a path"
+        if problem.segments > 1:
+            return self._sequence(candidate, problem)
+        result, steps = self._plan(candidate, problem, Leg())
+        if result is not None:
+            return self._passed(candidate, problem, result, steps)
+        return self._failed(candidate, problem, self._reason(steps), steps)
+
+    def _plan(
+        self, candidate: Candidate, problem: Problem, leg: Leg
+    ) -> tuple[PlanResult | None, list[dict[str, Any]]]:
+        """The stage's planners in turn on one segment: the first solution (re-checked
+        finely under the segment's load) and every planner's step."""
         steps: list[dict[str, Any]] = []
         sets: list[ConfigurationSet] = []
-        for planner in self.order(task):
+        for planner in self.order(problem.task):
             started = time.perf_counter()
             if planner in LABELS:
-                result, found = self._sampling(planner, candidate, problem, sets)
+                result, found = self._sampling(planner, candidate, problem, sets, leg)
             else:
-                result, found = self._paper(planner, candidate, problem)
+                result, found = self._paper(planner, candidate, problem, leg)
             found["seconds"] = round(time.perf_counter() - started, 6)
             step = {"planner": planner, "ok": result.ok, "reason": result.reason, **found}
+            if leg.sequence:
+                step["segment"] = leg.segment + 1
             if result.ok:
                 assert result.path is not None
-                step["fine_check"] = verify_path(problem, result.path)
+                step["fine_check"] = verify_path(problem, result.path, leg.segment)
                 step["seconds"] = round(time.perf_counter() - started, 6)
                 steps.append(step)
-                return self._passed(candidate, problem, result, steps)
+                return result, steps
             steps.append(step)
+        return None, steps
+
+    def _reason(self, steps: list[dict[str, Any]], where: str = "") -> str:
         label = "obstacles (TS-RRT)" if self.planner == "rrt" else "obstacles"
+        label += f": {where}" if where else ""
         if len(steps) == 1:
-            reason = f"{label}: {steps[0]['reason']}"
-        else:
-            reason = f"{label}: " + "; ".join(f"{s['planner']}: {s['reason']}" for s in steps)
+            return f"{label}: {steps[0]['reason']}"
+        return f"{label}: " + "; ".join(f"{s['planner']}: {s['reason']}" for s in steps)
+
+    def _failed(
+        self, candidate: Candidate, problem: Problem, reason: str, steps: list[dict[str, Any]]
+    ) -> Verdict:
         data = {**steps[-1], "planner": self.planner, "solved_by": None, "steps": steps}
-        data["order"] = list(self.order(task))
+        data["order"] = list(self.order(problem.task))
         return Verdict(False, reason, candidate.but(data={self.name: data}))
+
+    def _sequence(self, candidate: Candidate, problem: Problem) -> Verdict:
+        """Segment by segment through the goals: each from where the last one ended (the path
+        stage's solution at the first goal, or any kept one), to a kept or searched solution of
+        its goal, under its load; one path with a break at every goal."""
+        assert candidate.path is not None
+        chosen = list(candidate.path.waypoints)  # the path stage's solution per goal
+        pieces: list[np.ndarray] = []
+        steps: list[dict[str, Any]] = []
+        solvers: list[str] = []
+        current: np.ndarray | None = None
+        for k in range(problem.segments):
+            first = chosen[k] if current is None else current
+            sub = Candidate(
+                candidate.composition,
+                q_start=candidate.solutions[0] if current is None else (current,),
+                q_goal=candidate.solutions[k + 1],
+                path=JointPath.cubic(first, chosen[k + 1]),
+            )
+            own = current is None or np.array_equal(current, chosen[k])
+            result, found = self._plan(sub, problem, Leg(k, True, bool(own)))
+            steps.extend(found)
+            if result is None:
+                reason = self._reason(found, problem.segment_label(k))
+                return self._failed(candidate, problem, reason, steps)
+            assert result.path is not None
+            pieces.append(result.path.waypoints if not pieces else result.path.waypoints[1:])
+            solvers.append(found[-1]["planner"])
+            current = result.path.waypoints[-1]
+        waypoints = np.vstack(pieces)
+        stops = np.cumsum([0] + [len(p) for p in pieces]) - np.array([0] + [1] * len(pieces))
+        path = JointPath(waypoints)
+        summary = PlanResult(True, "", path)
+        passed = self._passed(candidate, problem, summary, steps)
+        entry = passed.candidate.data[self.name]
+        entry["solved_by"] = "+".join(dict.fromkeys(solvers))
+        entry["goal_waypoints"] = [int(i) for i in stops]
+        return passed
 
     def _passed(
         self,
@@ -225,18 +311,19 @@ class ObstaclesStage(PerCandidateStage):
         return Verdict(True, "", candidate.but(**changes))
 
     def _paper(
-        self, planner: str, candidate: Candidate, problem: Problem
+        self, planner: str, candidate: Candidate, problem: Problem, leg: Leg
     ) -> tuple[PlanResult, dict[str, Any]]:
         """The avoidance planner or TS-RRT from the pair of kept solutions (as the paper)."""
-        ends = start_pair(candidate, problem)
+        ends = start_pair(candidate, problem, leg)
         if isinstance(ends, str):
             return PlanResult(False, ends, None), {}
         q_start, q_goal, holds = ends
-        rng = seed_rng(problem.seed, f"{candidate.name}:{planner}")
+        rng = seed_rng(problem.seed, f"{leg.tag(candidate.name)}:{planner}")
+        k = leg.segment
         if planner == "rrt":
-            result = ts_rrt(problem, q_start, rng)
+            result = ts_rrt(problem, q_start, rng, segment=k)
         else:
-            result = plan_avoiding(problem, q_start, q_goal, rng, direct_holds=holds)
+            result = plan_avoiding(problem, q_start, q_goal, rng, direct_holds=holds, segment=k)
         world = problem.to_world(result.points)
         found: dict[str, Any] = {"evaluations": result.evaluations}
         if planner == "rrt":
@@ -256,13 +343,28 @@ class ObstaclesStage(PerCandidateStage):
         candidate: Candidate,
         problem: Problem,
         sets: list[ConfigurationSet],
+        leg: Leg,
     ) -> tuple[PlanResult, dict[str, Any]]:
-        """An OMPL planner from the start set to the goal set (built once per composition)."""
-        checker = EdgeChecker(problem)
+        """An OMPL planner from the start set to the goal set (built once per segment). A
+        later segment of a sequence starts where the one before ended; its goal set holds
+        the loads of its goal before and after the goal's change."""
+        k = leg.segment
+        checker = EdgeChecker(problem, k)
         if not sets:
-            rng = seed_rng(problem.seed, f"{candidate.name}:goal sets")
-            sets.append(configuration_set(checker, problem.start, candidate.q_start, rng))
-            sets.append(configuration_set(checker, problem.goal, candidate.q_goal, rng))
+            rng = seed_rng(problem.seed, f"{leg.tag(candidate.name)}:goal sets")
+            if k == 0:
+                sets.append(configuration_set(checker, problem.goals[0], candidate.q_start, rng))
+            else:
+                sets.append(fixed_set(checker, problem.goals[k].label, candidate.q_start[0]))
+            sets.append(
+                configuration_set(
+                    checker,
+                    problem.goals[k + 1],
+                    candidate.q_goal,
+                    rng,
+                    also=None if not leg.sequence else functools.partial(problem.holds_at, k + 1),
+                )
+            )
         starts, goals = sets
         found: dict[str, Any] = {
             "starts": [starts.tried, starts.pool],
@@ -280,7 +382,7 @@ class ObstaclesStage(PerCandidateStage):
             list(goals.valid),
             planner=planner,  # type: ignore[arg-type]
             budget=problem.planner.budget,
-            seed=_seed(problem, candidate.name, planner),
+            seed=_seed(problem, leg.tag(candidate.name), planner),
         )
         found["evaluations"] = checker.evaluations
         found["planner_states"] = plan.raw_states

@@ -7,6 +7,9 @@ The torques are certified between samples, not only at them
 from __future__ import annotations
 
 import functools
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -45,6 +48,68 @@ def more_solutions(problem: Problem, candidate: Candidate) -> list[tuple[np.ndar
     return found
 
 
+SEQUENCE_CHECKS = 256
+"""Most segment checks of the layered search through a goal sequence, per try (kept solutions,
+then with the searched ones)."""
+
+
+@dataclass
+class _Layers:
+    """The layered search of a goal sequence: one solution per goal such that every segment's
+    cubic path holds limits and torques (depth first, the closest next solution first, each
+    segment check and each dead end remembered)."""
+
+    problem: Problem
+    checks: dict[tuple[int, bytes, bytes], tuple[bool, str, float]] = field(default_factory=dict)
+    dead: set[tuple[int, bytes]] = field(default_factory=set)
+    first: dict[int, str] = field(default_factory=dict)  # the first failure of each segment
+    budget: int = 0
+
+    def check(self, k: int, a: np.ndarray, b: np.ndarray) -> tuple[bool, str, float]:
+        key = (k, a.tobytes(), b.tobytes())
+        if key not in self.checks:
+            self.budget -= 1
+            self.checks[key] = self.problem.check_path(JointPath.cubic(a, b), segment=k)
+            if not self.checks[key][0]:
+                self.first.setdefault(k, self.checks[key][1])
+        return self.checks[key]
+
+    def through(self, sets: Sequence[Sequence[np.ndarray]]) -> list[np.ndarray] | None:
+        """One solution per goal, or None (no chain found within the budget)."""
+        self.budget = SEQUENCE_CHECKS
+        self.dead = set()  # the sets may have grown since the last try
+        for a, b in solution_pairs(tuple(sets[0]), tuple(sets[1])):
+            if self.budget <= 0:
+                return None
+            if self.check(0, a, b)[0]:
+                rest = self._from(1, b, sets)
+                if rest is not None:
+                    return [a, *rest]
+        return None
+
+    def _from(self, k: int, q: np.ndarray, sets: Sequence[Sequence[np.ndarray]]) -> list | None:
+        if k == len(sets) - 1:
+            return [q]
+        if (k, q.tobytes()) in self.dead:
+            return None
+        for b in sorted(sets[k + 1], key=lambda b: float(np.max(np.abs(b - q)))):
+            if self.budget <= 0:
+                return None
+            if self.check(k, q, b)[0]:
+                rest = self._from(k + 1, b, sets)
+                if rest is not None:
+                    return [q, *rest]
+        if self.budget > 0:
+            self.dead.add((k, q.tobytes()))
+        return None
+
+    def peak(self, chosen: list[np.ndarray]) -> float:
+        return max(
+            self.checks[(k, a.tobytes(), b.tobytes())][2]
+            for k, (a, b) in enumerate(itertools.pairwise(chosen))
+        )
+
+
 class PathStage(PerCandidateStage):
     """Tries solution pairs, closest first, until one cubic path holds limits and torques;
     when every pair of the kept solutions fails, searches more solutions of both targets and
@@ -55,6 +120,8 @@ class PathStage(PerCandidateStage):
 
     def evaluate_one(self, candidate: Candidate, task: Task, context: Context) -> Verdict:
         problem = context.problem(candidate.composition, task)
+        if problem.segments > 1:
+            return self._sequence(problem, candidate)
         pairs = solution_pairs(candidate.q_start, candidate.q_goal)
         first_reason = ""
         for q_s, q_g in pairs:
@@ -94,3 +161,32 @@ class PathStage(PerCandidateStage):
             f"{len(new_goal)} goal solutions found by a search, holding the payload, fail too"
         )
         return Verdict(False, f"path: {first_reason} ({tried_text}{searched})", candidate)
+
+    @staticmethod
+    def _sequence(problem: Problem, candidate: Candidate) -> Verdict:
+        """Through a goal sequence: the layered search over the kept solutions, then over the
+        kept and searched ones; one path with a break at every goal."""
+        layers = _Layers(problem)
+        chosen = layers.through(candidate.solutions)
+        data: dict[str, object] = {}
+        sets = candidate.solutions
+        if chosen is None:
+            found = more_solutions(problem, candidate)
+            sets = tuple(tuple(k) + tuple(f) for k, f in zip(sets, found, strict=True))
+            chosen = layers.through(sets)
+            data["path_searched"] = [len(f) for f in found]
+        if chosen is not None:
+            data["path_peak_ratio"] = round(layers.peak(chosen), 6)
+            path = JointPath(np.array(chosen))
+            return Verdict(True, "", candidate.with_solutions(sets, path=path, data=data))
+        k = max(layers.first) if layers.first else 0
+        where = problem.segment_label(k)
+        reason = layers.first.get(k, "no segment checked")
+        searched = data.get("path_searched")
+        return Verdict(
+            False,
+            f"path: {where}: {reason} (no solution per goal whose consecutive cubic paths all "
+            f"hold, after {len(layers.checks)} segment checks over the kept solutions and "
+            f"{sum(searched) if isinstance(searched, list) else 0} more found by a search)",
+            candidate,
+        )

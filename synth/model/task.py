@@ -296,7 +296,7 @@ class Task:
 
 BUILT_IN_TASKS: dict[str, str] = {
     "paper": "the seed paper's task (Sec. IV): 50 N from P_s to P_g past two spheres",
-    "pick-place": "pick beside a table, place on the far side pointing down, over a floor",
+    "pick-place": "pick above a table, place past a column pointing down, return; over a floor",
 }
 """The built-in tasks (``synth task --list``), each ``data/<name>_task.toml``."""
 

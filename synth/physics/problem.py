@@ -152,6 +152,16 @@ class Problem:
         """:func:`synth.physics.torques.check_path` under the segment's load (dt: the task's)."""
         return check_path(self.robot, self.loads[segment], path, self.dt if dt is None else dt)
 
+    def segment_at(self, path: JointPath, stops: list[int] | None, times: np.ndarray) -> np.ndarray:
+        """The segment (goal k to goal k + 1) of each time of a path through the goals
+        (``stops``: the indices of its goal waypoints; None: every waypoint is a goal, or a
+        one-segment task)."""
+        if self.segments == 1:
+            return np.zeros(len(times), dtype=int)
+        goal_times = path.breaks[np.arange(len(path.waypoints)) if stops is None else stops]
+        inner = goal_times[1:-1]
+        return np.searchsorted(inner, times, side="right").astype(int)
+
     # ---------------------------------------------------------------- obstacles
 
     @cached_property

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import functools
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,6 +72,7 @@ def configuration_set(
     kept: Sequence[np.ndarray],
     rng: np.random.Generator,
     label: str | None = None,
+    also: Callable[[np.ndarray], bool] | None = None,
 ) -> ConfigurationSet:
     """The valid configurations at the task's start or goal: a search of the target's solution
     set (:func:`synth.physics.solutions.search_solutions`, from the kept solutions, random
@@ -79,7 +80,8 @@ def configuration_set(
     rounds end; ``goal_samples`` of them spread by :func:`spread`. Where fewer than
     ``goal_samples`` are valid (the solutions found collide or are overloaded), a second
     search with ESCALATE times the seeds adds its distinct solutions (``label``: how the set is
-    named in reasons, the goal's label by default; validity: ``checker``'s segment)."""
+    named in reasons, the goal's label by default; validity: ``checker``'s segment, and
+    ``also`` when given)."""
     settings = checker.problem.planner
     want = max(1, settings.goal_samples)
     search = functools.partial(
@@ -90,7 +92,7 @@ def configuration_set(
         rng,
         POOL * want,
         starts=kept,
-        accept=checker.state_ok,
+        accept=checker.state_ok if also is None else lambda q: checker.state_ok(q) and also(q),
     )
     found = search(seeds=settings.goal_samples)
     accepted, rejected = list(found.accepted), list(found.rejected)
@@ -113,6 +115,14 @@ def configuration_set(
         dict(failures),
         example,
     )
+
+
+def fixed_set(checker: EdgeChecker, label: str, q: np.ndarray) -> ConfigurationSet:
+    """The set of one given configuration (a later segment starts where the last one ended)."""
+    if checker.state_ok(q):
+        return ConfigurationSet(label, (q,), 1, 1, 1, {}, "")
+    kind, why = checker.failure(q)
+    return ConfigurationSet(label, (), 0, 1, 1, {kind: 1}, why)
 
 
 def spread(configurations: Sequence[np.ndarray], count: int) -> tuple[np.ndarray, ...]:

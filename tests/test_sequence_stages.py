@@ -1,0 +1,115 @@
+"""Goal sequences through the stages: which goal fails, a payload placed on the way, the older
+form's verdicts, per-segment reasons."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from synth.funnel import Candidate, Context, KinematicsStage, PathStage, StaticStage
+from synth.funnel.obstacles import ObstaclesStage
+from synth.model.composition import Enumeration
+from synth.model.shapes import Sphere
+from synth.model.task import Task, Waypoint
+from synth.physics.collision import CollisionModel, Obstacle
+from synth.physics.path import JointPath
+from synth.physics.problem import Problem
+
+ARM = "B-J1-L2-J2-L1-J1-L3-J1-L1-EE2"  # a paper-task survivor
+STRONG = "B-J1-L3-J1-L1-J1-L1-J2-L2-EE2"
+FAR = (2.2447183746888264, -0.19977430345451985, 1.2886442265414573)
+UNREACHED = (0.5769255574062693, -0.5816122286905827, 2.4860496789460553)
+
+
+def _three(third: tuple[float, float, float], **changes) -> Task:
+    """The paper's start and goal, then a third goal."""
+    paper = Task.default()
+    return replace(paper, via=(paper.goal,), goal=Waypoint(third), sequence=True, **changes)
+
+
+def _through(stages, candidate, task):
+    context = Context()
+    verdict = None
+    for stage in stages:
+        (verdict,) = stage.evaluate([candidate], task, context)
+        if not verdict.passed:
+            return verdict
+        candidate = verdict.candidate
+    return verdict
+
+
+def test_kinematics_fails_only_the_third_goal_and_names_it(library):
+    arm = Candidate(Enumeration(library).parse(ARM))
+    assert KinematicsStage().evaluate([arm], Task.default(), Context())[0].passed
+    verdict = KinematicsStage().evaluate([arm], _three(UNREACHED), Context())[0]
+    assert not verdict.passed
+    assert verdict.reason.startswith("kinematics: no IK solution at goal 3 within the joint limits")
+    best = float(verdict.reason.split("seeds ends ")[1].split(" m")[0])
+    assert best > 0.01  # the best seed's error, far above the tolerance
+    assert "goal 2 is reached by" in verdict.reason
+
+
+def test_a_load_placed_at_goal_two_is_not_held_at_goal_three(library):
+    """59.5 N picked at goal 1: the arm holds it at goals 1 and 2 but not at the far goal 3; it
+    passes only when the payload is placed at goal 2."""
+    strong = Candidate(Enumeration(library).parse(STRONG))
+    paper = Task.default()
+    pick = ((0.0, 0.0, -59.5), (0.0, 0.0, 0.0))
+    carried = _three(FAR, force=(0.0, 0.0, 0.0), start=replace(paper.start, pick=pick))
+    placed = replace(carried, via=(replace(paper.goal, place=True),))
+    stages = [KinematicsStage(), StaticStage()]
+    assert _through(stages, strong, placed).passed
+    rejected = _through(stages, strong, carried)
+    assert not rejected.passed and rejected.reason.startswith("static: ")
+    assert "at goal 3 that holds the payload" in rejected.reason
+    problem = Problem.of(Context().robot(strong.composition), placed)
+    # goal 2 holds the load before the place (55 N) and after it (none)
+    assert [load.force[2] for load in problem.goal_loads(1)] == [-59.5, 0.0]
+    assert [load.force[2] for load in problem.loads] == [-59.5, 0.0]
+
+
+def test_the_path_runs_through_every_goal_with_a_break_at_each(library):
+    arm = Candidate(Enumeration(library).parse(ARM))
+    task = _three(FAR)
+    verdict = _through([KinematicsStage(), StaticStage(), PathStage()], arm, task)
+    assert verdict.passed, verdict.reason
+    path = verdict.candidate.path
+    assert len(path.waypoints) == 3
+    context = Context()
+    robot = context.robot(arm.composition)
+    for q, w in zip(path.waypoints, task.waypoints, strict=True):
+        assert np.linalg.norm(robot.tcp_position(q) - np.array(w.position)) <= 1e-4
+
+
+def test_obstacles_reason_names_the_segment(library):
+    """A ball around the third goal's approach: the first segment is planned, the second
+    fails, and the reason says which segment."""
+    arm = Candidate(Enumeration(library).parse(ARM))
+    task = _three(FAR)
+    first = _through([KinematicsStage(), StaticStage(), PathStage()], arm, task)
+    assert first.passed
+    q = first.candidate.path.waypoints
+    robot = Context().robot(arm.composition)
+    segment1 = JointPath.cubic(q[0], q[1])
+
+    def clear_of_segment_1(point) -> bool:
+        ball = CollisionModel(robot, [Obstacle(np.asarray(point), 0.08, "post")])
+        return ball.check_path(segment1, task.dt).free
+
+    middle = next(  # a link's middle on segment 2 that segment 1 passes clear of
+        p
+        for t in (0.5, 0.4, 0.6, 0.3, 0.7)
+        for p in (seg.mean(axis=0) for seg in robot.link_segments(q[1] + t * (q[2] - q[1])))
+        if clear_of_segment_1(p)
+    )
+    blocked = replace(
+        task,
+        obstacles=(Sphere(tuple(middle), 0.08, "post"),),
+        planner=replace(task.planner, method="proposed"),
+    )
+    verdict = _through(
+        [KinematicsStage(), StaticStage(), PathStage(), ObstaclesStage("proposed")], arm, blocked
+    )
+    assert not verdict.passed
+    assert verdict.reason.startswith("obstacles: segment 2 (goal 2 -> goal 3): "), verdict.reason
