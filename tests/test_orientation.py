@@ -18,12 +18,12 @@ from synth.physics.robot import Robot
 NAME = "B-J1-L1-J1-L1-J1-L1-EE1"  # 4 DOF: three turns about the chain's axis and the EE's
 
 
-
 def _pick_and_place() -> Task:
     """The pick-place task's pick and oriented place, as a two-goal task."""
     task = Task.built_in("pick-place")
     start, goal = replace(task.start, name=""), replace(task.via[0], name="")
     return replace(task, start=start, goal=goal, via=())
+
 
 def test_a_composition_that_fails_only_the_orientation(library):
     task = _pick_and_place()
