@@ -3,12 +3,16 @@ form's verdicts, per-segment reasons."""
 
 from __future__ import annotations
 
-from dataclasses import replace
+import copy
+from dataclasses import asdict, replace
 
 import numpy as np
 
 from synth.funnel import Candidate, Context, KinematicsStage, PathStage, StaticStage
 from synth.funnel.obstacles import ObstaclesStage
+from synth.io.recheck import recheck_path
+from synth.io.results import to_json
+from synth.model.assembly import assemble_urdf
 from synth.model.composition import Enumeration
 from synth.model.shapes import Sphere
 from synth.model.task import Task, Waypoint
@@ -113,3 +117,36 @@ def test_obstacles_reason_names_the_segment(library):
     )
     assert not verdict.passed
     assert verdict.reason.startswith("obstacles: segment 2 (goal 2 -> goal 3): "), verdict.reason
+
+
+def test_a_pick_place_survivor_passes_the_recheck_at_every_goal_and_segment(library):
+    """The pick-place task's first-ranked survivor through every stage; the independent
+    re-check verifies each goal (the oriented place too) and each segment's load, and fails
+    a moved goal or a heavier pick."""
+    task = Task.built_in("pick-place")
+    composition = Enumeration(library).parse("B-J2-L1-J1-L1-J1-L1-J1-L1-J1-L1-EE1")
+    stages = [KinematicsStage(), StaticStage(), PathStage(), ObstaclesStage("cascade")]
+    verdict = _through(stages, Candidate(composition), task)
+    assert verdict.passed, verdict.reason
+    stops = verdict.candidate.data["obstacles"]["goal_waypoints"]
+    waypoints = verdict.candidate.path.waypoints
+    assert len(stops) == 3 and stops[0] == 0 and stops[-1] == len(waypoints) - 1
+    written = to_json(asdict(task))
+    urdf, kinds = assemble_urdf(composition), [m.kind for m in composition.modules]
+    dt = task.dt / task.planner.check_factor
+
+    def recheck(task_json):
+        return recheck_path(urdf, kinds, waypoints, task_json, dt, composition.name, "path", stops)
+
+    report = recheck(written)
+    assert report.ok, report.problems
+    assert report.peak_torque_ratio > 0.1  # the picked payload is carried on segment 1
+    moved = copy.deepcopy(written)
+    moved["via"][0]["position"][2] += 0.005
+    assert any("misses goal 2" in p for p in recheck(moved).problems)
+    heavy = copy.deepcopy(written)
+    heavy["start"]["pick"][0][2] *= 20
+    assert any("times its effort limit" in p for p in recheck(heavy).problems)
+    second = copy.deepcopy(written)  # segment 1 as it was, segment 2 carrying 600 N
+    second["via"][0].update(place=False, pick=[[0.0, 0.0, -600.0], [0.0, 0.0, 0.0]])
+    assert any("times its effort limit" in p for p in recheck(second).problems)

@@ -168,6 +168,7 @@ def recheck_path(
     dt: float,
     name: str,
     label: str,
+    stops: Sequence[int] | None = None,
 ) -> RecheckReport:
     """Re-check one path of one survivor (see the module docstring).
 
@@ -178,6 +179,8 @@ def recheck_path(
         task: The task as written in ``summary.json``.
         dt: Sample step (normalised time).
         name: Composition name, label: which path.
+        stops: The indices of the waypoints at the task's goals, in order (None: the first
+            and the last for a two-goal task, every waypoint for a goal sequence).
     """
     kin = UrdfKinematics(urdf_text)
     path = JointPath(np.asarray(waypoints, dtype=float))
@@ -187,29 +190,40 @@ def recheck_path(
     T_wb = np.eye(4)
     T_wb[:3, :3] = _rpy(task["base_rpy"])
     T_wb[:3, 3] = task["base_position"]
+    goals = [task["start"], *task.get("via", []), task["goal"]]
+    if stops is None:
+        stops = [0, len(path.waypoints) - 1] if len(goals) == 2 else range(len(path.waypoints))
+    stops = list(stops)
+    if len(stops) != len(goals):
+        problems.append(f"the path stops at {len(stops)} goals, the task has {len(goals)}")
+        stops = [0, len(path.waypoints) - 1]
+        goals = [goals[0], goals[-1]]
+    names = (
+        ["the start", "the goal"]
+        if len(goals) == 2
+        else [f"goal {k + 1}" for k in range(len(goals))]
+    )
 
-    # FK at the start and the goal through yourdfpy itself, and agreement with ours.
+    # FK at every goal through yourdfpy itself, and agreement with ours.
     fk_error = 0.0
-    ours = kin.frames(Q[[0, -1]])["tcp"]
-    for k, (label_wp, q) in enumerate((("start", Q[0]), ("goal", Q[-1]))):
+    at_goals = path.waypoints[stops]
+    ours = kin.frames(at_goals)["tcp"]
+    for k, (label_wp, q, wp) in enumerate(zip(names, at_goals, goals, strict=True)):
         kin.urdf.update_cfg(dict(zip(kin.actuated, q, strict=True)))
         T = kin.urdf.get_transform("tcp", kin.root)
-        wp = task[label_wp]
         error = float(np.linalg.norm((T_wb @ T)[:3, 3] - np.asarray(wp["position"])))
         fk_error = max(fk_error, error)
         if error > wp["tolerance"] * (1 + 1e-6):
-            problems.append(f"the TCP misses the {label_wp} by {error:.2e} m")
+            problems.append(f"the TCP misses {label_wp} by {error:.2e} m")
         if wp.get("rpy") is not None:  # the angle of R_goal R_tcp^T
             R = (T_wb @ T)[:3, :3]
             cosine = (np.trace(_rpy(wp["rpy"]) @ R.T) - 1.0) / 2.0
             turn = float(np.arccos(np.clip(cosine, -1.0, 1.0)))
             if turn > wp["orientation_tolerance"] * (1 + 1e-6):
-                problems.append(
-                    f"the TCP is turned {turn:.2e} rad from the {label_wp}'s orientation"
-                )
+                problems.append(f"the TCP is turned {turn:.2e} rad from {label_wp}'s orientation")
         # yourdfpy drops joint angles of a few 1e-9 rad, hence the 1e-6 m (not 1e-12).
         if np.abs(T - ours[k]).max() > 1e-6:
-            problems.append(f"two FKs of the URDF disagree at the {label_wp}")
+            problems.append(f"two FKs of the URDF disagree at {label_wp}")
 
     joints = {j.name: j for j in kin.urdf.robot.joints}
     lower = np.array([joints[n].limit.lower for n in kin.actuated])
@@ -219,10 +233,7 @@ def recheck_path(
         problems.append("a joint leaves its URDF limits")
 
     poses = kin.frames(Q)
-    p_tcp = poses["tcp"][:, :3, 3]
     R_wb = T_wb[:3, :3]
-    force = R_wb.T @ np.asarray(task["force"], dtype=float)
-    moment = R_wb.T @ np.asarray(task["moment"], dtype=float)
     masses = []
     if task["module_gravity"]:
         g = R_wb.T @ np.asarray(task["gravity"], dtype=float)
@@ -232,7 +243,56 @@ def recheck_path(
                     link.inertial.origin if link.inertial.origin is not None else np.eye(4)
                 )
                 masses.append((link.name, link.inertial.mass * g, com[:, :3, 3]))
-    tau = np.zeros_like(Q)
+    # Each segment under the load it carries (a goal's sample under both of its loads).
+    goal_times = path.breaks[stops]
+    peak = 0.0
+    for k, (force, moment) in enumerate(_segment_wrenches(task, goals)):
+        inside = (times >= goal_times[k] - 1e-12) & (times <= goal_times[k + 1] + 1e-12)
+        tau = _torques(kin, joints, poses, R_wb.T @ force, R_wb.T @ moment, masses, inside)
+        peak = max(peak, float(np.max(np.abs(tau) / effort)))
+    if peak > 1.0 + RTOL:
+        problems.append(f"a joint needs {peak:.6f} times its effort limit")
+
+    clearance = _clearance(kin, poses, kinds, task, T_wb)
+    if clearance <= 0.0:
+        problems.append(f"a URDF collision shape touches an obstacle or itself ({clearance:.4f} m)")
+    return RecheckReport(name, label, fk_error, len(times), peak, clearance, tuple(problems))
+
+
+def _segment_wrenches(
+    task: dict[str, Any], goals: list[dict[str, Any]]
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(force [N], moment [N m]) in the world frame carried on each segment between goals:
+    the payload from the start on, taken up at a goal that picks, put down at one that
+    places."""
+    wrench = (np.asarray(task["force"], dtype=float), np.asarray(task["moment"], dtype=float))
+    out = []
+    for wp in goals[:-1]:
+        if wp.get("pick") is not None:
+            wrench = (
+                np.asarray(wp["pick"][0], dtype=float),
+                np.asarray(wp["pick"][1], dtype=float),
+            )
+        elif wp.get("place"):
+            wrench = (np.zeros(3), np.zeros(3))
+        out.append(wrench)
+    return out
+
+
+def _torques(
+    kin: UrdfKinematics,
+    joints: dict[str, Any],
+    poses: dict[str, np.ndarray],
+    force: np.ndarray,
+    moment: np.ndarray,
+    masses: list[tuple[str, np.ndarray, np.ndarray]],
+    rows: np.ndarray,
+) -> np.ndarray:
+    """Holding torques (m, n) at the samples ``rows`` of the poses (base axes)."""
+    poses = {name: pose[rows] for name, pose in poses.items()}
+    masses = [(link, weight, c[rows]) for link, weight, c in masses]
+    p_tcp = poses["tcp"][:, :3, 3]
+    tau = np.zeros((len(p_tcp), len(kin.actuated)))
     for i, jname in enumerate(kin.actuated):
         frame = poses[jname]
         z = frame[:, :3, :3] @ np.asarray(joints[jname].axis, dtype=float)
@@ -249,14 +309,7 @@ def recheck_path(
             for link, weight, c in masses:
                 if link in beyond:
                     tau[:, i] -= np.sum(np.cross(z, c - o) * weight, axis=1)
-    peak = float(np.max(np.abs(tau) / effort))
-    if peak > 1.0 + RTOL:
-        problems.append(f"a joint needs {peak:.6f} times its effort limit")
-
-    clearance = _clearance(kin, poses, kinds, task, T_wb)
-    if clearance <= 0.0:
-        problems.append(f"a URDF collision shape touches an obstacle or itself ({clearance:.4f} m)")
-    return RecheckReport(name, label, fk_error, len(times), peak, clearance, tuple(problems))
+    return tau
 
 
 def _beyond(kin: UrdfKinematics, joint: str) -> set[str]:
@@ -445,14 +498,22 @@ def recheck_results(folder: Path | str) -> list[RecheckReport]:
         document = json.loads(document_path.read_text(encoding="utf-8"))
         kinds = [library[m].kind for m in name.split("-")]
         text = urdf.read_text(encoding="utf-8")
-        reports.append(
-            recheck_path(
-                text, kinds, np.array(document["path"]["waypoints"]), task, dt, name, "path"
-            )
-        )
+        final = np.array(document["path"]["waypoints"])
+        planned = document.get("obstacles", {})
+        stops = planned.get("goal_waypoints") if isinstance(planned, dict) else None
+        reports.append(recheck_path(text, kinds, final, task, dt, name, "path", stops))
         rrt = document.get("obstacles:rrt", {})
         if rrt.get("passed") and "waypoints" in rrt:
             reports.append(
-                recheck_path(text, kinds, np.array(rrt["waypoints"]), task, dt, name, "rrt")
+                recheck_path(
+                    text,
+                    kinds,
+                    np.array(rrt["waypoints"]),
+                    task,
+                    dt,
+                    name,
+                    "rrt",
+                    rrt.get("goal_waypoints"),
+                )
             )
     return reports
