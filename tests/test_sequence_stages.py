@@ -150,3 +150,21 @@ def test_a_pick_place_survivor_passes_the_recheck_at_every_goal_and_segment(libr
     second = copy.deepcopy(written)  # segment 1 as it was, segment 2 carrying 600 N
     second["via"][0].update(place=False, pick=[[0.0, 0.0, -600.0], [0.0, 0.0, 0.0]])
     assert any("times its effort limit" in p for p in recheck(second).problems)
+
+
+def test_the_older_form_and_its_goals_rewrite_give_the_same_verdicts(library):
+    """The paper's task as [start]/[goal] and as two [[goals]]: the same verdict and reason at
+    every stage, for a survivor and for compositions rejected at each stage."""
+    from synth.model.task import default_task_text
+    from tests.test_sequence_task import _rewrite
+
+    old, new = Task.default(), Task.from_toml(_rewrite(default_task_text()))
+    assert new.sequence
+    names = [ARM, "B-J1-L1-EE1", "B-J1-L2-J1-L2-EE1", "B-J1-L1-J1-L1-J1-L1-EE2"]
+    stages = [KinematicsStage(), StaticStage(), PathStage()]
+    for name in names:
+        candidate = Candidate(Enumeration(library).parse(name))
+        a, b = _through(stages, candidate, old), _through(stages, candidate, new)
+        assert (a.passed, a.reason) == (b.passed, b.reason)
+        if a.passed:
+            assert np.array_equal(a.candidate.path.waypoints, b.candidate.path.waypoints)

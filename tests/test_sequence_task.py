@@ -126,3 +126,14 @@ def test_sequence_errors_are_one_line_naming_the_field(text, field, words):
         Task.from_toml(text)
     message = str(e.value)
     assert "\n" not in message and f": {field}: " in message and words in message
+
+
+def test_the_scene_shows_every_goal_in_order():
+    from dataclasses import asdict
+
+    from synth.io.results import to_json
+    from synth.io.scene import World
+
+    world = World.of({"task": to_json(asdict(Task.built_in("pick-place")))})
+    assert [t.name for t in world.targets] == ["start (pick)", "goal 2 (place)", "goal (return)"]
+    assert world.targets[1].rotation is not None and world.targets[0].rotation is None

@@ -240,7 +240,7 @@
       if (b.shape === "capsule") { drawMesh(SPHERE, ball(e, b.radius), color); drawMesh(CYLINDER, along(a, e, b.radius), color); }
     });
     for (const t of w.targets) {
-      drawMesh(SPHERE, ball(t.position, 0.03), COLORS[t.name] || COLORS.start);
+      drawMesh(SPHERE, ball(t.position, 0.03), COLORS[t.name.split(" ")[0]] || COLORS.start);
       if (t.rotation) {
         const R = t.rotation, p = t.position;
         for (let k = 0; k < 3; k++) {

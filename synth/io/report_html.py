@@ -219,7 +219,9 @@ def _overview(summary: Mapping[str, Any]) -> str:
     items = [
         f"library <b>{html.escape(summary['library']['name'])}</b>, "
         f"{summary['total']} compositions ({task['min_dof']} to {task['max_dof']} DOF)",
-        f"start {task['start']['position']} m, goal {task['goal']['position']} m, "
+        f"start {task['start']['position']} m, "
+        + "".join(f"then {w['position']} m, " for w in task.get("via", []))
+        + f"goal {task['goal']['position']} m, "
         f"payload force {task['force']} N",
         f"obstacles: {obstacles or 'none'}",
         f"{len(summary.get('survivors', []))} survivor(s); {summary.get('workers', '?')} "

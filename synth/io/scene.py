@@ -52,7 +52,7 @@ class World:
         task: The task's name.
         obstacles: The task's shapes (:mod:`synth.model.shapes`), each with its name.
         floor: The floor, or None when the task has none.
-        targets: Start and goal.
+        targets: The goals in order: the start, the goals between (``goal 2`` ...), the goal.
         T_world_base: 4x4 pose of the robot's base.
     """
 
@@ -67,11 +67,12 @@ class World:
         """The world of a run's ``summary.json``."""
         task = summary["task"]
         targets = []
-        for key in ("start", "goal"):
-            waypoint = task[key]
+        via = [(f"goal {k + 2}", w) for k, w in enumerate(task.get("via", []))]
+        for key, waypoint in [("start", task["start"]), *via, ("goal", task["goal"])]:
             rpy = waypoint.get("rpy")
             rotation = rpy_matrix(rpy) if rpy is not None else None
-            targets.append(Target(key, np.asarray(waypoint["position"], float), rotation))
+            label = f"{key} ({waypoint['name']})" if waypoint.get("name") and via else key
+            targets.append(Target(label, np.asarray(waypoint["position"], float), rotation))
         obstacles = tuple(
             replace(shape_from_dict(o), name=o.get("name") or f"obstacle {i + 1}")
             for i, o in enumerate(task.get("obstacles", []))
