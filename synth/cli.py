@@ -226,7 +226,13 @@ def task(
     t = Task.load(file) if file else Task.built_in(name)
     typer.echo(f"task {t.name!r} ({t.source})")
     typer.echo(f"  base {list(t.base_position)} rpy {list(t.base_rpy)}")
-    typer.echo(f"  start {list(t.start.position)}  goal {list(t.goal.position)}")
+    if t.via or t.sequence:
+        for k, w in enumerate(t.waypoints):
+            change = f", picks {list(w.pick[0])} N" if w.pick else ", places" if w.place else ""
+            oriented = f" rpy {list(w.rpy)}" if w.rpy is not None else ""
+            typer.echo(f"  goal {k + 1} {w.name or ''} {list(w.position)}{oriented}{change}")
+    else:
+        typer.echo(f"  start {list(t.start.position)}  goal {list(t.goal.position)}")
     typer.echo(f"  payload force {list(t.force)} N, moment {list(t.moment)} N m")
     for o in t.obstacles:
         typer.echo(f"  obstacle {o.name or ''} {o.describe()}")
