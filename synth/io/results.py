@@ -429,8 +429,9 @@ def _cascade_step(number: int, step: Mapping[str, Any]) -> str:
         (s_tried, s_valid), (g_tried, g_valid) = step["starts"], step["goals"]
         sets = f", {s_valid} of {s_tried} starts and {g_valid} of {g_tried} goals valid"
     outcome = "solved" if step["ok"] else f"failed: {step['reason']}"
+    segment = f"segment {step['segment']}: " if "segment" in step else ""
     return (
-        f"    {number}. {step['planner']} ({step.get('evaluations', 0)} evaluations, "
+        f"    {number}. {segment}{step['planner']} ({step.get('evaluations', 0)} evaluations, "
         f"{step.get('seconds', 0.0):.3f} s{sets}): {outcome}"
     )
 
