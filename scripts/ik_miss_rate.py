@@ -85,7 +85,7 @@ def main() -> None:
     for composition in sample:
         robot = Robot.from_composition(composition)
         found = True
-        for waypoint in (task.start, task.goal):
+        for waypoint in task.waypoints:
             seeds = draw_seeds(robot.lower, robot.upper, args.seeds, rng)
             target, settings = task.target(waypoint), task.ik_settings(waypoint)
             if args.solver == "scipy":
@@ -126,7 +126,7 @@ def main() -> None:
         for composition in (overloaded[i] for i in picks):
             robot = Robot.from_composition(composition)
             both = True
-            for waypoint in (task.start, task.goal):
+            for waypoint in task.waypoints:
                 seeds = draw_seeds(robot.lower, robot.upper, args.seeds, rng)
                 solutions = solve(
                     robot,
