@@ -322,14 +322,15 @@ def test_a_free_yaw_goal_passes_kinematics_where_the_angle_fails(library):
     (angle,) = KinematicsStage().evaluate([candidate], task, Context())
     assert not angle.passed and "meets its orientation" in angle.reason
     assert "tolerance 0.001 rad)" in angle.reason
-    free = replace(task, goal=replace(task.goal, orientation_tolerance=FREE_YAW))
+    (place,) = task.via  # goal 2 of pick, place, return: the oriented one
+    free = replace(task, via=(replace(place, orientation_tolerance=FREE_YAW),))
     (axes,) = KinematicsStage().evaluate([candidate], free, Context())
-    assert axes.passed and axes.candidate.q_goal
+    assert axes.passed and axes.candidate.q_via
     robot = Robot.from_composition(candidate.composition)
-    target = task.target(task.goal)
-    for q in axes.candidate.q_goal:
-        assert verify(robot, target, q, free.ik_settings(free.goal))[0]
-        assert not verify(robot, target, q, task.ik_settings(task.goal))[0]
+    target = task.target(place)
+    for q in axes.candidate.q_via[0]:
+        assert verify(robot, target, q, free.ik_settings(free.via[0]))[0]
+        assert not verify(robot, target, q, task.ik_settings(place))[0]
 
 
 def test_the_recheck_applies_the_same_test(library):
@@ -342,7 +343,8 @@ def test_the_recheck_applies_the_same_test(library):
     from synth.model.composition import parse_composition
 
     composition = parse_composition("B-J1-L1-J1-L1-J1-L1-J1-L1-J1-L1-EE2", library)
-    task = Task.built_in("pick-place")
+    pick_place = Task.built_in("pick-place")
+    task = replace(pick_place, via=(), goal=pick_place.via[0])  # pick, then the oriented place
     free = replace(task, goal=replace(task.goal, orientation_tolerance=FREE_YAW))
     (verdict,) = KinematicsStage().evaluate([Candidate(composition)], free, Context())
     path = np.array([verdict.candidate.q_start[0], verdict.candidate.q_goal[0]])
