@@ -5,8 +5,11 @@ from __future__ import annotations
 import os
 import pickle
 import signal
+import sqlite3
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -95,23 +98,39 @@ def test_a_failure_yields_the_finished_units_first():
 
 
 class _KillingReach(ReachStage):
-    """The reach stage, killing its worker process on block 2 (never in the parent)."""
+    """The reach stage, killing its worker process on block 2 (never in the parent), once the
+    parent has stored an earlier block's records (else the pool may break before the parent
+    reads a finished block's outcome, and nothing is kept: a race, not what is tested)."""
 
-    def __init__(self, parent: int):
+    def __init__(self, parent: int, store: Path):
         self.parent = parent
+        self.store = store
 
     def evaluate(self, candidates, task, context):
         if os.getpid() != self.parent and any(
             129 <= c.composition.index <= 192 for c in candidates
         ):
+            deadline = time.monotonic() + 60.0
+            while not self._stored() and time.monotonic() < deadline:
+                time.sleep(0.05)
             os.kill(os.getpid(), signal.SIGKILL)
         return super().evaluate(candidates, task, context)
+
+    def _stored(self) -> bool:
+        try:
+            connection = sqlite3.connect(f"file:{self.store}?mode=ro", uri=True, timeout=1.0)
+            try:
+                return connection.execute("SELECT COUNT(*) FROM compositions").fetchone()[0] > 0
+            finally:
+                connection.close()
+        except sqlite3.Error:
+            return False
 
 
 def test_a_dying_worker_is_one_error_the_finished_work_kept_and_resumable(tmp_path):
     task = small_task(**{'method = "both"': 'method = "proposed"'})
     stages = funnel_stages(task)
-    killing = [_KillingReach(os.getpid()), *stages[1:]]
+    killing = [_KillingReach(os.getpid(), tmp_path / "compositions.sqlite"), *stages[1:]]
     with pytest.raises(WorkerError, match=r"worker process died.*--resume"):
         synthesize(task, load_library(), workers=2, out=tmp_path, stages=killing, block_size=64)
     kept = list(read_records(tmp_path))
