@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 import re
 import sys
 from dataclasses import replace
@@ -16,10 +17,12 @@ from synth.funnel.path import PathStage
 from synth.funnel.stage import Candidate, Context
 from synth.model.composition import parse_composition
 from synth.model.task import Sphere, Task, Waypoint
-from synth.physics.path import JointPath
+from synth.physics.ik import verify
+from synth.physics.path import JointPath, cubic_blend
 from synth.physics.robot import Robot
 from synth.physics.torques import check_path, holds_payload
-from synth.planning.edges import EdgeChecker
+from synth.planning import goals
+from synth.planning.edges import EDGE_STEP, SCREEN, EdgeChecker
 from synth.planning.goals import configuration_set, spread
 from synth.planning.ompl import plan_between
 from tests.utils import small_task, without_seconds
@@ -230,3 +233,51 @@ def test_lazy_planning_replans_around_an_edge_the_certificate_rejects(library):
     assert checker.refused is not None
     edges = {(a.tobytes(), b.tobytes()) for a, b in itertools.pairwise(waypoints)}
     assert checker.refused not in edges
+
+
+def test_screen_catches_a_link_sweeping_through_an_obstacle_between_its_samples(library):
+    """A post on the last link's path halfway between two screen samples: every screen sample
+    is clear of it, the swept-volume bound sends the screen between them, and the edge is
+    rejected before any certificate (the certificate agrees)."""
+    a, b = Q_START, Q_GOAL
+    robot, _, _ = _scene(library, [])
+    steps = max(2, math.ceil(float(np.abs(b - a).max()) / EDGE_STEP))
+    m = max(2, steps // SCREEN)
+    s = cubic_blend(np.arange(m + 1) / m)
+    between = a + (b - a) * 0.5 * (s[m // 2] + s[m // 2 + 1])
+    post = Sphere(tuple(robot.link_segments(between)[2].mean(axis=0)), 0.04, "post")
+    robot, task, _ = _scene(library, [post])
+    collisions = collision_model(robot, task)
+    assert all(collisions.clearances(a + (b - a) * sk)[0] > 0 for sk in s)
+    checker = EdgeChecker(robot, collisions, task)
+    assert not checker.screen_ok(a, b)
+    assert checker.edge_failures["link hits post"] == 1
+    assert not EdgeChecker(robot, collisions, task).edge_ok(a, b)
+    free, task_free, _ = _scene(library, [])
+    assert EdgeChecker(free, collision_model(free, task_free), task_free).screen_ok(a, b)
+
+
+def test_walks_from_the_least_violating_find_rare_valid_starts(library, monkeypatch):
+    """The paper's task, a composition whose start configurations are rare (the default run's
+    one miss: most of its start solutions hit O1 or are overloaded): the searches of the
+    solution set from random seeds find none here, the walks from the least violating
+    solutions find several, each valid and on the target."""
+    name = "B-J1-L3-J1-L1-J1-L3-J1-L1-J1-L1-EE2"
+    task = Task.default()
+    robot = Robot.from_composition(parse_composition(name, library))
+    collisions = collision_model(robot, task)
+
+    def start_set(budget: goals.WalkBudget):
+        monkeypatch.setattr(goals, "WALKS", budget)
+        checker = EdgeChecker(robot, collisions, task)
+        return checker, configuration_set(checker, task, "start", (), np.random.default_rng(0))
+
+    _, plain = start_set(goals.WalkBudget(rounds=0))
+    assert plain.pool == 0 and plain.walks == 0
+    checker, walked = start_set(goals.WalkBudget())
+    assert walked.walks > 0 and walked.pool >= 8
+    target, settings = task.target(task.start), task.ik_settings(task.start)
+    for q in walked.valid:
+        assert checker.state_ok(q) and checker.violation(q) == 0.0
+        assert verify(robot, target, q, settings)[0]
+    assert f"{walked.walks} walks from the least violating" in walked.describe()

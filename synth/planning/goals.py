@@ -21,14 +21,42 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from synth.model.targets import IKSettings, Target
 from synth.model.task import Task
-from synth.physics.solutions import search_solutions
+from synth.physics.chain import ChainBatch
+from synth.physics.holding import null_walks
+from synth.physics.ik import solve_batch, verify
+from synth.physics.solutions import chain_of, search_solutions
 from synth.planning.edges import EdgeChecker
 
 POOL = 4
 """The search looks for up to POOL times ``goal_samples`` valid configurations to choose from."""
 ESCALATE = 4
 """Where fewer than ``goal_samples`` are valid, a second search with ESCALATE times the seeds."""
+
+
+@dataclass(frozen=True)
+class WalkBudget:
+    """The walks towards rare valid configurations (where the searches found too few).
+
+    Attributes:
+        rounds: Walk rounds.
+        elite: Configurations walked from in each round: the least violating ones
+            (:meth:`~synth.planning.edges.EdgeChecker.violation`) that differ from each other
+            by more than ``spread`` in some joint.
+        walks: Walks per elite configuration and round.
+        step: Range of a walk's length, its largest joint move [rad | m], log-uniform.
+        spread: Elite configurations differ by more than this in some joint [rad | m].
+    """
+
+    rounds: int = 6
+    elite: int = 8
+    walks: int = 8
+    step: tuple[float, float] = (0.01, 0.8)
+    spread: float = 0.3
+
+
+WALKS = WalkBudget()
 
 
 @dataclass(frozen=True)
@@ -41,6 +69,8 @@ class ConfigurationSet:
         pool: How many valid configurations the search found (``valid`` is chosen from them).
         tried: Distinct verified IK solutions looked at (the kept ones among them).
         kept: How many solutions the earlier stages kept (the search starts from them).
+        walks: IK starts of the walks from the least violating configurations (0 when the
+            searches found enough valid ones).
         failures: Why the invalid ones fail, counted by kind (e.g. 'link hits O2').
         example: One invalid configuration's reason, with numbers.
     """
@@ -52,6 +82,7 @@ class ConfigurationSet:
     kept: int
     failures: dict[str, int]
     example: str
+    walks: int = 0
 
     def describe(self) -> str:
         """E.g. '40 of 130 goal configurations valid, 32 of them spread for the planner (from
@@ -60,6 +91,8 @@ class ConfigurationSet:
         if len(self.valid) < self.pool:
             text += f", {len(self.valid)} of them spread for the planner"
         text += f" (from {self.kept} kept solutions and a search of the solution set"
+        if self.walks:
+            text += f", {self.walks} walks from the least violating"
         if self.failures:
             kinds = ", ".join(f"{k} {n}" for k, n in sorted(self.failures.items()))
             text += f"; invalid: {kinds}; e.g. {self.example}"
@@ -78,7 +111,8 @@ def configuration_set(
     seeds and null-space walks) until POOL x ``goal_samples`` valid ones are found or its
     rounds end; ``goal_samples`` of them spread by :func:`spread`. Where fewer than
     ``goal_samples`` are valid (the solutions found collide or are overloaded), a second
-    search with ESCALATE times the seeds adds its distinct solutions."""
+    search with ESCALATE times the seeds adds its distinct solutions, and where still too few
+    are, :func:`walk_to_valid` walks from the least violating ones."""
     waypoint = task.start if label == "start" else task.goal
     want = max(1, task.planner.goal_samples)
     search = functools.partial(
@@ -97,6 +131,13 @@ def configuration_set(
         more = search(seeds=ESCALATE * task.planner.goal_samples)
         accepted = _merge(accepted, more.accepted)
         rejected = _merge(rejected, more.rejected)
+    walks = 0
+    target, settings = task.target(waypoint), task.ik_settings(waypoint)
+    if len(accepted) < want and target.rotation is None and checker.robot.nq > 3:
+        found_v, found_r, walks = walk_to_valid(
+            checker, target, settings, accepted + rejected, rng, want - len(accepted), WALKS
+        )
+        accepted, rejected = accepted + found_v, rejected + found_r
     failures: Counter[str] = Counter()
     example = ""
     for q in rejected:
@@ -111,7 +152,89 @@ def configuration_set(
         len(kept),
         dict(failures),
         example,
+        walks,
     )
+
+
+def walk_to_valid(
+    checker: EdgeChecker,
+    target: Target,
+    settings: IKSettings,
+    known: Sequence[np.ndarray],
+    rng: np.random.Generator,
+    want: int,
+    budget: WalkBudget = WALKS,
+) -> tuple[list[np.ndarray], list[np.ndarray], int]:
+    """Walks along the self-motion manifold from the configurations closest to valid.
+
+    Where valid configurations are rare (most of the solution set collides or is overloaded),
+    random seeds rarely land on them, but the invalid solutions nearest to valid (a link
+    grazing an obstacle, a joint 2 % over its limit) lie beside them. So, as the static
+    stage's load-aware search (:mod:`synth.physics.holding`), each round takes the
+    ``budget.elite`` least violating solutions found so far
+    (:meth:`~synth.planning.edges.EdgeChecker.violation`: penetration depth and overload),
+    0.3 rad apart so that several branches stay in the search, walks each ``budget.walks``
+    random steps along the null space of its TCP Jacobian (log-uniform lengths: large steps
+    explore, small ones refine) and projects the steps back onto the target with the batched
+    IK; each projection that Pinocchio's FK confirms and that differs from every one seen is
+    one more configuration of the set. Stops once ``want`` valid ones are found.
+
+    Args:
+        checker: State validity (and its violation) of the robot.
+        target: A position target (base frame).
+        settings: IK settings.
+        known: Distinct solutions found so far (valid and invalid), (nq,) each.
+        rng: The generator of every walk.
+        want: Valid configurations wanted.
+        budget: Rounds, elites, walks, step lengths.
+
+    Returns:
+        (new valid configurations, new invalid ones, IK starts run).
+    """
+    robot = checker.robot
+    chain = chain_of(robot)
+    pool = [(checker.violation(q), q) for q in known]
+    seen = np.array(list(known)).reshape(-1, robot.nq)
+    valid: list[np.ndarray] = []
+    invalid: list[np.ndarray] = []
+    starts = 0
+    for _ in range(budget.rounds):
+        elites = _elite(pool, budget.elite, budget.spread)
+        if not elites:
+            break
+        origins = np.repeat(np.array(elites), budget.walks, axis=0).T  # (nq, M)
+        batch = ChainBatch.stack([chain], origins.shape[1])
+        moved = null_walks(batch, origins, [rng] * origins.shape[1], budget.step)
+        q, _, ok = solve_batch(batch, target.position, moved, settings)
+        starts += origins.shape[1]
+        for m in np.flatnonzero(ok):
+            qm = q[:, m].copy()
+            if len(seen) and np.abs(seen - qm).max(axis=1).min() <= 1e-3:
+                continue
+            if not verify(robot, target, qm, settings)[0]:
+                continue
+            seen = np.vstack([seen, qm])
+            score = checker.violation(qm)
+            pool.append((score, qm))
+            (valid if score == 0.0 else invalid).append(qm)
+        if len(valid) >= want:
+            break
+    return valid, invalid, starts
+
+
+def _elite(pool: list[tuple[float, np.ndarray]], count: int, separation: float) -> list[np.ndarray]:
+    """The ``count`` least violating configurations of a pool (finite violation) that differ
+    from each other by more than ``separation`` in some joint (sorts the pool, stably)."""
+    pool.sort(key=lambda e: e[0])
+    chosen: list[np.ndarray] = []
+    for score, q in pool:
+        if not np.isfinite(score):
+            break
+        if all(np.max(np.abs(q - c)) > separation for c in chosen):
+            chosen.append(q)
+            if len(chosen) == count:
+                break
+    return chosen
 
 
 def spread(configurations: Sequence[np.ndarray], count: int) -> tuple[np.ndarray, ...]:

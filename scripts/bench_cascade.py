@@ -1,0 +1,120 @@
+"""CPU time of the obstacles stage's cascade in one process, on a sample of a run's candidates.
+
+Reads a results folder of ``synth run`` (the candidates that entered the obstacles stage, as
+they entered it), takes every ``--stride``-th of them from ``--offset``, and runs the cascade
+on each in this process. Prints the CPU time (``time.process_time``: steadier than wall time on a
+shared machine) per planner, the start and goal set searches apart, split between the
+compositions the cascade solves and those it does not, and writes the verdicts to a JSON file
+so that two versions can be compared on the same sample::
+
+    python scripts/bench_cascade.py results/ --stride 10 --out /tmp/after.json
+    python scripts/bench_cascade.py results/ --stride 10 --profile /tmp/prof.txt
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from synth.funnel import obstacles
+from synth.funnel.obstacles import ObstaclesStage
+from synth.funnel.stage import Candidate, Context
+from synth.io.results import Record, read_records
+from synth.model.composition import Enumeration
+from synth.model.library import load_library
+from synth.model.task import Task
+from synth.physics.path import JointPath
+from synth.physics.solutions import solution_pairs
+from synth.physics.torques import check_path
+
+
+def entered(enumeration: Enumeration, context: Context, task: Task, record: Record) -> Candidate:
+    """The candidate as it entered the obstacles stage. A rejection's record keeps the path
+    stage's path; a survivor's keeps its final path, so its obstacle-free path is found again
+    as the path stage finds it: the first solution pair, closest first, whose cubic holds
+    the torques (the model is built here, outside the timing)."""
+    d = record.data
+    q_start = tuple(np.asarray(q, dtype=float) for q in d["q_start"])
+    q_goal = tuple(np.asarray(q, dtype=float) for q in d["q_goal"])
+    composition = enumeration.at(record.index)
+    robot = context.robot(composition)
+    path = JointPath(np.asarray(d["path_waypoints"], dtype=float))
+    if record.passed:
+        path = next(
+            cubic
+            for cubic in (JointPath.cubic(a, b) for a, b in solution_pairs(q_start, q_goal))
+            if check_path(robot, task, cubic, task.dt)[0]
+        )
+    return Candidate(composition, q_start, q_goal, path)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("results", type=Path, help="results folder of 'synth run'")
+    parser.add_argument("--stride", type=int, default=10)
+    parser.add_argument("--offset", type=int, default=0)
+    parser.add_argument("--out", type=Path, help="write the verdicts and times here (JSON)")
+    parser.add_argument("--profile", type=Path, help="write a pyinstrument profile here")
+    args = parser.parse_args()
+    task = Task.default()
+    enumeration = Enumeration(load_library(), task.min_dof, task.max_dof)
+    records = sorted(read_records(args.results, stage="obstacles"), key=lambda r: r.index)
+    sample = records[args.offset :: args.stride]
+    sets_cpu = [0.0]
+    search = obstacles.configuration_set
+
+    def timed(*a, **k):
+        t = time.process_time()
+        try:
+            return search(*a, **k)
+        finally:
+            sets_cpu[0] += time.process_time() - t
+
+    obstacles.configuration_set = timed
+    profiler = None
+    if args.profile:
+        from pyinstrument import Profiler
+
+        profiler = Profiler()
+        profiler.start()
+    context = Context()
+    cpu: dict[str, float] = defaultdict(float)
+    out = {}
+    for record in sample:
+        candidate = entered(enumeration, context, task, record)
+        before, t = sets_cpu[0], time.process_time()
+        verdict = ObstaclesStage("cascade").evaluate([candidate], task, context)[0]
+        total = time.process_time() - t
+        sets = sets_cpu[0] - before
+        outcome = "solved" if verdict.passed else "unsolved"
+        cpu[f"all {outcome}"] += total
+        cpu[f"sets {outcome}"] += sets
+        steps = verdict.candidate.data["obstacles"]["steps"]
+        for step in steps:
+            cpu[f"{step['planner']} seconds {outcome}"] += step["seconds"]
+        out[record.name] = {
+            "passed": verdict.passed,
+            "solved_by": verdict.candidate.data["obstacles"]["solved_by"],
+            "cpu": round(total, 4),
+            "sets_cpu": round(sets, 4),
+        }
+        by = out[record.name]["solved_by"]
+        print(f"{record.name}: {outcome} by {by} {total:.2f} s", flush=True)
+    if profiler is not None:
+        profiler.stop()
+        args.profile.write_text(profiler.output_text(unicode=False, color=False))
+    solved = sum(v["passed"] for v in out.values())
+    print(f"{len(out)} candidates (every {args.stride}th from {args.offset}), {solved} solved")
+    for key in sorted(cpu):
+        print(f"  {key}: {cpu[key]:.2f} s")
+    if args.out:
+        args.out.write_text(json.dumps({"cpu": cpu, "verdicts": out}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
