@@ -2,10 +2,11 @@
 
 Reads a results folder of ``synth run`` (the candidates that entered the obstacles stage, as
 they entered it), takes every ``--stride``-th of them from ``--offset``, and runs the cascade
-on each in this process. Prints the CPU time (``time.process_time``: steadier than wall time on a
-shared machine) per planner, the start and goal set searches apart, split between the
-compositions the cascade solves and those it does not, and writes the verdicts to a JSON file
-so that two versions can be compared on the same sample::
+on each in this process. Prints the CPU time (``time.process_time``: steadier than wall time
+on a shared machine) of the whole stage, of the proposed planner, of the start and goal set
+searches and of RRTConnect's planning (the rest is the fine re-check and the records), split
+between the compositions the cascade solves and those it does not, and writes the verdicts to
+a JSON file so that two versions can be compared on the same sample::
 
     python scripts/bench_cascade.py results/ --stride 10 --out /tmp/after.json
     python scripts/bench_cascade.py results/ --stride 10 --profile /tmp/prof.txt
@@ -18,6 +19,7 @@ import json
 import time
 from collections import defaultdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -65,17 +67,21 @@ def main() -> None:
     enumeration = Enumeration(load_library(), task.min_dof, task.max_dof)
     records = sorted(read_records(args.results, stage="obstacles"), key=lambda r: r.index)
     sample = records[args.offset :: args.stride]
-    sets_cpu = [0.0]
-    search = obstacles.configuration_set
+    spent: dict[str, float] = defaultdict(float)  # CPU seconds by part, of this process
 
-    def timed(*a, **k):
-        t = time.process_time()
-        try:
-            return search(*a, **k)
-        finally:
-            sets_cpu[0] += time.process_time() - t
+    def timed(part: str, function: Any) -> Any:
+        def run(*a: Any, **k: Any) -> Any:
+            t = time.process_time()
+            try:
+                return function(*a, **k)
+            finally:
+                spent[part] += time.process_time() - t
 
-    obstacles.configuration_set = timed
+        return run
+
+    obstacles.configuration_set = timed("sets", obstacles.configuration_set)
+    ObstaclesStage._paper = timed("proposed", ObstaclesStage._paper)  # type: ignore[method-assign]
+    obstacles.plan_between = timed("rrtconnect planning", obstacles.plan_between)
     profiler = None
     if args.profile:
         from pyinstrument import Profiler
@@ -87,16 +93,14 @@ def main() -> None:
     out = {}
     for record in sample:
         candidate = entered(enumeration, context, task, record)
-        before, t = sets_cpu[0], time.process_time()
+        before, t = dict(spent), time.process_time()
         verdict = ObstaclesStage("cascade").evaluate([candidate], task, context)[0]
         total = time.process_time() - t
-        sets = sets_cpu[0] - before
         outcome = "solved" if verdict.passed else "unsolved"
-        cpu[f"all {outcome}"] += total
-        cpu[f"sets {outcome}"] += sets
-        steps = verdict.candidate.data["obstacles"]["steps"]
-        for step in steps:
-            cpu[f"{step['planner']} seconds {outcome}"] += step["seconds"]
+        cpu[f"all, {outcome}"] += total
+        for part, seconds in spent.items():
+            cpu[f"{part}, {outcome}"] += seconds - before.get(part, 0.0)
+        sets = spent["sets"] - before.get("sets", 0.0)
         out[record.name] = {
             "passed": verdict.passed,
             "solved_by": verdict.candidate.data["obstacles"]["solved_by"],

@@ -26,6 +26,7 @@ from synth.model.composition import Enumeration
 from synth.model.library import load_library
 from synth.model.task import Task
 from synth.physics.path import JointPath
+from synth.planning.ompl import MAX_ROUNDS
 
 
 def clopper_pearson_upper(k: int, n: int, level: float = 0.95) -> float:
@@ -81,7 +82,7 @@ def _sets(step: dict) -> str:
     return ", ".join(text)
 
 
-def _retry(job: tuple[Task, int, Record]) -> tuple[str, bool, float, str]:
+def _retry(job: tuple[Task, int, Record]) -> tuple[str, bool, float, str, bool]:
     task, _, record = job
     enumeration = Enumeration(load_library(), task.min_dof, task.max_dof)
     started = time.process_time()
@@ -91,13 +92,16 @@ def _retry(job: tuple[Task, int, Record]) -> tuple[str, bool, float, str]:
     steps = verdict.candidate.data["obstacles"]["steps"]
     own = record.data["obstacles"]["steps"][-1]
     detail = f"reference: {_sets(steps[-1])}; the cascade's: {_sets(own)}"
-    return record.name, verdict.passed, time.process_time() - started, detail
+    capped = steps[-1].get("rounds", 0) >= MAX_ROUNDS and not verdict.passed
+    return record.name, verdict.passed, time.process_time() - started, detail, capped
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("results", type=Path, help="results folder of 'synth run' (cascade)")
-    parser.add_argument("--sample", type=int, default=150, help="rejections to retry")
+    parser.add_argument(
+        "--sample", type=int, default=150, help="rejections to retry (more than there are: all)"
+    )
     parser.add_argument("--seed", type=int, default=1, help="seed of the sample")
     parser.add_argument("--factor", type=int, default=10, help="budget multiple")
     parser.add_argument("--ik-factor", type=int, default=4, help="start/goal set multiple")
@@ -124,16 +128,20 @@ def main() -> None:
     outcomes = []
     with multiprocessing.get_context("fork").Pool(args.workers) as pool:
         for outcome in pool.imap(_retry, jobs, chunksize=1):
-            name, ok, cpu, detail = outcome
+            name, ok, cpu, detail, capped = outcome
             outcomes.append(outcome)
             verdict = "MISS: solved by the reference" if ok else "rejected by the reference too"
+            if capped:
+                verdict += f", at the cap of {MAX_ROUNDS} lazy rounds"
             print(f"  {len(outcomes):4d} {name}: {verdict} ({cpu:.2f} s; {detail})", flush=True)
-    misses = [(name, cpu) for name, ok, cpu, _ in outcomes if ok]
+    misses = [(name, cpu) for name, ok, cpu, _, _ in outcomes if ok]
+    at_cap = sum(o[4] for o in outcomes)
     k, n = len(misses), len(outcomes)
     print(
         f"misses: {k} of {n} ({100 * k / n:.2f} %), exact 95 % upper bound "
         f"{100 * clopper_pearson_upper(k, n):.2f} % (Clopper-Pearson, one-sided); reference "
-        f"CPU {sum(o[2] for o in outcomes):.0f} s, wall {time.perf_counter() - started:.0f} s"
+        f"CPU {sum(o[2] for o in outcomes):.0f} s, wall {time.perf_counter() - started:.0f} s; "
+        f"{at_cap} reference runs stopped at the cap of {MAX_ROUNDS} lazy rounds"
     )
 
 
