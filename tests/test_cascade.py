@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-import math
 import re
 import sys
 from dataclasses import replace
@@ -18,11 +17,11 @@ from synth.funnel.stage import Candidate, Context
 from synth.model.composition import parse_composition
 from synth.model.task import Sphere, Task, Waypoint
 from synth.physics.ik import verify
-from synth.physics.path import JointPath, cubic_blend
+from synth.physics.path import JointPath
 from synth.physics.robot import Robot
 from synth.physics.torques import check_path, holds_payload
 from synth.planning import goals
-from synth.planning.edges import EDGE_STEP, SCREEN, EdgeChecker
+from synth.planning.edges import EdgeChecker
 from synth.planning.goals import configuration_set, spread
 from synth.planning.ompl import plan_between
 from tests.utils import small_task, without_seconds
@@ -235,26 +234,22 @@ def test_lazy_planning_replans_around_an_edge_the_certificate_rejects(library):
     assert checker.refused not in edges
 
 
-def test_screen_catches_a_link_sweeping_through_an_obstacle_between_its_samples(library):
-    """A post on the last link's path halfway between two screen samples: every screen sample
-    is clear of it, the swept-volume bound sends the screen between them, and the edge is
-    rejected before any certificate (the certificate agrees)."""
-    a, b = Q_START, Q_GOAL
+def test_screen_checks_the_end_states(library):
+    """RRTConnect's start tree leaves the validity of its new state to the motion check: an
+    edge to a colliding state fails the screen on that state, before its samples."""
     robot, _, _ = _scene(library, [])
-    steps = max(2, math.ceil(float(np.abs(b - a).max()) / EDGE_STEP))
-    m = max(2, steps // SCREEN)
-    s = cubic_blend(np.arange(m + 1) / m)
-    between = a + (b - a) * 0.5 * (s[m // 2] + s[m // 2 + 1])
-    post = Sphere(tuple(robot.link_segments(between)[2].mean(axis=0)), 0.04, "post")
-    robot, task, _ = _scene(library, [post])
-    collisions = collision_model(robot, task)
-    assert all(collisions.clearances(a + (b - a) * sk)[0] > 0 for sk in s)
-    checker = EdgeChecker(robot, collisions, task)
-    assert not checker.screen_ok(a, b)
-    assert checker.edge_failures["link hits post"] == 1
-    assert not EdgeChecker(robot, collisions, task).edge_ok(a, b)
-    free, task_free, _ = _scene(library, [])
-    assert EdgeChecker(free, collision_model(free, task_free), task_free).screen_ok(a, b)
+    link = robot.link_segments(Q_GOAL)[2].mean(axis=0)
+    free = EdgeChecker(
+        robot, collision_model(robot, _scene(library, [])[1]), _scene(library, [])[1]
+    )
+    assert free.screen_ok(Q_START, Q_GOAL)
+    robot, task, _ = _scene(library, [Sphere(tuple(link), 0.05, "block")])
+    checker = EdgeChecker(robot, collision_model(robot, task), task)
+    assert checker.state_ok(Q_START) and checker.evaluations == 1
+    assert not checker.screen_ok(Q_START, Q_GOAL)
+    assert checker.evaluations == 2  # the end state, no sample of the edge
+    assert checker.edge_failures == {"link hits block": 1}
+    assert not checker.edge_ok(Q_GOAL, Q_START)  # the cache, either direction
 
 
 def test_walks_from_the_least_violating_find_rare_valid_starts(library, monkeypatch):

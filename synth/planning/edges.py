@@ -30,8 +30,7 @@ from synth.physics.torques import check_path, describe_excess, holding_torques, 
 EDGE_STEP = 0.05
 """Largest joint step between the samples of an edge's check [rad | m]."""
 SCREEN = 4
-"""The screen before an edge's certificate looks at every SCREEN-th sample (and between them
-where the clearances do not cover the sweep)."""
+"""The screen before an edge's certificate looks at every SCREEN-th sample."""
 DEPTH_SCALE = 0.05
 """A penetration of this depth [m] counts as a 100 % overload (:meth:`EdgeChecker.violation`)."""
 
@@ -66,7 +65,6 @@ class EdgeChecker:
         self._screens: dict[bytes, bool] = {}
         self._states: dict[bytes, bool] = {}
         self._why: dict[bytes, tuple[int, float] | None] = {}  # an invalid state's contact
-        self._clear: dict[bytes, tuple[float, float]] = {}  # a valid state's clearances
         self._kinds: dict[int, str] = {}  # a pair's failure kind
         self._lower = robot.lower - 1e-9
         self._upper = robot.upper + 1e-9
@@ -90,7 +88,6 @@ class EdgeChecker:
         if not holds_payload(self.robot, self.task, q):
             self._why[q.tobytes()] = None
             return False
-        self._clear[q.tobytes()] = (d_world, d_own)
         return True
 
     def failure(self, q: np.ndarray) -> tuple[str, str]:
@@ -129,8 +126,9 @@ class EdgeChecker:
         return depth / DEPTH_SCALE + excess
 
     def screen_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """The lazy test of the cubic segment from a to b (cached, in either direction): every
-        SCREEN-th of its samples collision-free and holding the payload, or, once the segment
+        """The lazy test of the cubic segment from a to b (cached, in either direction): both
+        ends valid states and every SCREEN-th of its samples collision-free and holding the
+        payload, or, once the segment
         was certified, the certificate's answer. Necessary for :meth:`edge_ok`, not sufficient:
         a path of screened edges is certified edge by edge before it counts."""
         key = a.tobytes() + b.tobytes()
@@ -149,63 +147,19 @@ class EdgeChecker:
                 return False
         steps = max(2, math.ceil(float(np.abs(b - a).max(initial=0.0)) / EDGE_STEP))
         m = max(2, steps // SCREEN)
-        s = cubic_blend(np.arange(m + 1) / m)  # JointPath.cubic(a, b).at(k / m) = a + (b - a) s
-        values = [self._clear[a.tobytes()]]
-        for sk in s[1:-1]:
-            value = self._clearance(a + (b - a) * sk)
-            if value is None:
+        s = cubic_blend(np.arange(1, m) / m)[:, None]
+        Q = a * (1.0 - s) + b * s  # JointPath.cubic(a, b).at(t), its interior samples
+        clearances = self.collisions.clearances
+        for q in Q:
+            self.evaluations += 1
+            d_world, i_world, d_own, i_own = clearances(q)
+            if d_world <= 0.0 or d_own <= 0.0:
+                self._count_contact(*((i_world, d_world) if d_world <= d_own else (i_own, d_own)))
                 return False
-            values.append(value)
-        values.append(self._clear[b.tobytes()])
-        for k in range(m):
-            if not self._swept_free(a, b, (s[k], values[k]), (s[k + 1], values[k + 1])):
-                return False
-        for sk in s[1:-1]:  # after the collisions: most rejected edges collide
-            if not holds_payload(self.robot, self.task, a + (b - a) * sk):
+        for q in Q:  # after the collisions: most rejected edges collide
+            if not holds_payload(self.robot, self.task, q):
                 self.edge_failures["overloaded"] += 1
                 return False
-        return True
-
-    def _clearance(self, q: np.ndarray) -> tuple[float, float] | None:
-        """(obstacle, self) clearance of q [m] (one evaluation), or None (counted) in contact."""
-        self.evaluations += 1
-        d_world, i_world, d_own, i_own = self.collisions.clearances(q)
-        if d_world <= 0.0 or d_own <= 0.0:
-            self._count_contact(*((i_world, d_world) if d_world <= d_own else (i_own, d_own)))
-            return None
-        return d_world, d_own
-
-    def _swept_free(
-        self,
-        a: np.ndarray,
-        b: np.ndarray,
-        lo: tuple[float, tuple[float, float]],
-        hi: tuple[float, tuple[float, float]],
-    ) -> bool:
-        """The screen between two of its samples (blend values and clearances) on the segment
-        from a to b: no body can reach an obstacle (or another body) in between when the two
-        clearances add up to more than the largest sweep of a pair of that kind
-        (:meth:`~synth.physics.collision.CollisionModel.sweep`, linear in the blend's step);
-        otherwise the interval is halved, down to the certificate's own step, each midpoint
-        one more evaluation. So a link that passes through an obstacle between two screen
-        samples is caught here, not by a certificate that fails after a planning round."""
-        span = np.abs(b - a)
-        sweep = self.collisions.weights @ span  # per pair, over the whole segment [m]
-        split = self.collisions.n_obstacle_pairs
-        world = float(sweep[:split].max(initial=0.0))
-        own = float(sweep[split:].max(initial=0.0))
-        finest = EDGE_STEP / max(float(span.max(initial=0.0)), 1e-300)  # the blend's step
-        stack = [(lo, hi)]
-        while stack:
-            (s0, d0), (s1, d1) = stack.pop()
-            ds = s1 - s0
-            if (d0[0] + d1[0] > world * ds and d0[1] + d1[1] > own * ds) or ds <= finest:
-                continue
-            mid = 0.5 * (s0 + s1)
-            value = self._clearance(a + (b - a) * mid)
-            if value is None:
-                return False
-            stack += [((mid, value), (s1, d1)), ((s0, d0), (mid, value))]
         return True
 
     def _count_contact(self, pair: int, clearance: float) -> None:

@@ -37,8 +37,15 @@ LABELS = {"rrtconnect": "OMPL RRTConnect", "bitstar": "OMPL BIT*"}
 
 SHORTCUT_SHARE = 0.25
 """Share of the budget (beyond it) that the shortcutting may spend."""
-MAX_ROUNDS = 64
-"""Most lazy planning rounds (each ends at an edge of a found path that fails certification)."""
+EVALUATIONS_PER_ROUND = 156
+"""Lazy planning rounds (each ends at a found path with an edge that fails certification): at
+most one per EVALUATIONS_PER_ROUND evaluations of the budget (64 for the default 10000), so
+that a larger budget gets proportionally more rounds."""
+
+
+def max_rounds(budget: int) -> int:
+    """The most lazy planning rounds for a budget of evaluations."""
+    return max(1, budget // EVALUATIONS_PER_ROUND)
 
 
 def load_ompl() -> tuple[ModuleType, ModuleType, ModuleType]:
@@ -122,16 +129,14 @@ def plan_between(
     limit = spent_before + budget
     states: list[np.ndarray] = []
     rounds = 0
-    while checker.evaluations < limit and rounds < MAX_ROUNDS:
+    while checker.evaluations < limit and rounds < max_rounds(budget):
         rounds += 1
         found = _solve(checker, starts, goals, planner, limit, seed)
         if found is None:
             break
-        failed = next(
-            (i for i in range(len(found) - 1) if not checker.edge_ok(found[i], found[i + 1])),
-            None,
-        )
-        if failed is None:
+        # every edge of the path certified, so that all that fail are marked in one round
+        failed = [i for i in range(len(found) - 1) if not checker.edge_ok(found[i], found[i + 1])]
+        if not failed:
             states = found
             break
     planning = checker.evaluations - spent_before
