@@ -26,7 +26,7 @@ from synth.model.composition import Enumeration
 from synth.model.library import load_library
 from synth.model.task import Task
 from synth.physics.path import JointPath
-from synth.planning.ompl import max_rounds
+from synth.planning.ompl import MAX_ROUNDS
 
 
 def clopper_pearson_upper(k: int, n: int, level: float = 0.95) -> float:
@@ -92,7 +92,7 @@ def _retry(job: tuple[Task, int, Record]) -> tuple[str, bool, float, str, bool]:
     steps = verdict.candidate.data["obstacles"]["steps"]
     own = record.data["obstacles"]["steps"][-1]
     detail = f"reference: {_sets(steps[-1])}; the cascade's: {_sets(own)}"
-    capped = steps[-1].get("rounds", 0) >= max_rounds(task.planner.budget) and not verdict.passed
+    capped = steps[-1].get("rounds", 0) >= MAX_ROUNDS and not verdict.passed
     return record.name, verdict.passed, time.process_time() - started, detail, capped
 
 
@@ -132,7 +132,7 @@ def main() -> None:
             outcomes.append(outcome)
             verdict = "MISS: solved by the reference" if ok else "rejected by the reference too"
             if capped:
-                verdict += f", at the cap of {max_rounds(reference.planner.budget)} lazy rounds"
+                verdict += f", at the cap of {MAX_ROUNDS} lazy rounds"
             print(f"  {len(outcomes):4d} {name}: {verdict} ({cpu:.2f} s; {detail})", flush=True)
     misses = [(name, cpu) for name, ok, cpu, _, _ in outcomes if ok]
     at_cap = sum(o[4] for o in outcomes)
@@ -141,7 +141,7 @@ def main() -> None:
         f"misses: {k} of {n} ({100 * k / n:.2f} %), exact 95 % upper bound "
         f"{100 * clopper_pearson_upper(k, n):.2f} % (Clopper-Pearson, one-sided); reference "
         f"CPU {sum(o[2] for o in outcomes):.0f} s, wall {time.perf_counter() - started:.0f} s; "
-        f"{at_cap} reference runs stopped at the cap of {max_rounds(reference.planner.budget)} "
+        f"{at_cap} reference runs stopped at the cap of {MAX_ROUNDS} "
         "lazy rounds"
     )
 

@@ -37,15 +37,8 @@ LABELS = {"rrtconnect": "OMPL RRTConnect", "bitstar": "OMPL BIT*"}
 
 SHORTCUT_SHARE = 0.25
 """Share of the budget (beyond it) that the shortcutting may spend."""
-EVALUATIONS_PER_ROUND = 156
-"""Lazy planning rounds (each ends at a found path with an edge that fails certification): at
-most one per EVALUATIONS_PER_ROUND evaluations of the budget (64 for the default 10000), so
-that a larger budget gets proportionally more rounds."""
-
-
-def max_rounds(budget: int) -> int:
-    """The most lazy planning rounds for a budget of evaluations."""
-    return max(1, budget // EVALUATIONS_PER_ROUND)
+MAX_ROUNDS = 64
+"""Most lazy planning rounds (each ends at a found path with an edge that fails certification)."""
 
 
 def load_ompl() -> tuple[ModuleType, ModuleType, ModuleType]:
@@ -129,7 +122,7 @@ def plan_between(
     limit = spent_before + budget
     states: list[np.ndarray] = []
     rounds = 0
-    while checker.evaluations < limit and rounds < max_rounds(budget):
+    while checker.evaluations < limit and rounds < MAX_ROUNDS:
         rounds += 1
         found = _solve(checker, starts, goals, planner, limit, seed)
         if found is None:
