@@ -31,6 +31,7 @@ from synth.model.composition import Enumeration
 from synth.model.library import load_library
 from synth.model.task import Task
 from synth.physics.path import JointPath
+from synth.physics.problem import Problem
 from synth.physics.solutions import solution_pairs
 from synth.physics.torques import check_path
 
@@ -50,7 +51,7 @@ def entered(enumeration: Enumeration, context: Context, task: Task, record: Reco
         path = next(
             cubic
             for cubic in (JointPath.cubic(a, b) for a, b in solution_pairs(q_start, q_goal))
-            if check_path(robot, task, cubic, task.dt)[0]
+            if check_path(robot, Problem.of(robot, task).load, cubic, task.dt)[0]
         )
     return Candidate(composition, q_start, q_goal, path)
 

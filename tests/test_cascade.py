@@ -11,18 +11,18 @@ import numpy as np
 import pytest
 
 from synth.exceptions import MissingDependencyError
-from synth.funnel.obstacles import ObstaclesStage, collision_model, verify_path
+from synth.funnel.obstacles import ObstaclesStage, verify_path
 from synth.funnel.path import PathStage
 from synth.funnel.stage import Candidate, Context
 from synth.model.composition import parse_composition
 from synth.model.task import Sphere, Task, Waypoint
 from synth.physics.ik import verify
 from synth.physics.path import JointPath
+from synth.physics.problem import Problem
 from synth.physics.robot import Robot
-from synth.physics.torques import check_path, holds_payload
-from synth.planning import goals
+from synth.physics.torques import Load, check_path, holds_payload
 from synth.planning.edges import EdgeChecker
-from synth.planning.goals import configuration_set, spread
+from synth.planning.goals import WalkBudget, configuration_set, spread
 from synth.planning.ompl import plan_between
 from tests.utils import small_task, without_seconds
 
@@ -73,10 +73,12 @@ def test_cascade_solves_a_link_collision_the_proposed_planner_rejects(library):
     assert not np.array_equal(path.waypoints, [Q_START, Q_GOAL])  # not the blocked cubic
     for q, p in ((path.waypoints[0], task.start), (path.waypoints[-1], task.goal)):
         assert np.linalg.norm(robot.tcp_position(q) - np.array(p.position)) <= 1e-4
-    collisions = collision_model(robot, task)
+    collisions = Problem.of(robot, task).collisions
     assert not collisions.check_path(JointPath.cubic(Q_START, Q_GOAL), task.dt).free
     # certified: the fine re-check (raises on a violation) and the model at 50x the samples
-    assert verify_path(robot, collisions, task, path)["min_clearance"] > 0
+    assert (
+        verify_path(Problem.of(robot, task).with_collisions(collisions), path)["min_clearance"] > 0
+    )
     _, Q = path.sample(task.dt / 50)
     assert collisions.closest_along(Q).min() > 0
 
@@ -85,7 +87,7 @@ def test_goal_set_replaces_kept_solutions_that_all_collide(library):
     robot, _, _ = _scene(library, [])
     link = robot.link_segments(Q_GOAL)[2].mean(axis=0)  # the kept goal solution's last link
     robot, task, candidate = _scene(library, [Sphere(tuple(link), 0.05, "block")])
-    collisions = collision_model(robot, task)
+    collisions = Problem.of(robot, task).collisions
     assert collisions.first_contact(Q_GOAL) is not None  # the only kept goal solution collides
     verdict = _evaluate(task, candidate)
     assert verdict.passed, verdict.reason
@@ -158,9 +160,11 @@ def test_path_stage_searches_more_solutions_when_every_kept_pair_fails(library):
     peak load is 3.3 times its ends'): the stage finds other start and goal solutions."""
     robot, task, candidate = _scene(library, [])
     task = replace(task, force=(0.0, 64.0, 0.0))
-    kept = check_path(robot, task, JointPath.cubic(Q_START, Q_GOAL), task.dt)
+    kept = check_path(robot, Load.of(task), JointPath.cubic(Q_START, Q_GOAL), task.dt)
     assert not kept[0] and "needs" in kept[1]
-    assert holds_payload(robot, task, Q_START) and holds_payload(robot, task, Q_GOAL)
+    assert holds_payload(robot, Load.of(task), Q_START) and holds_payload(
+        robot, Load.of(task), Q_GOAL
+    )
     verdict = PathStage().evaluate([candidate], task, Context())[0]
     assert verdict.passed, verdict.reason
     found = verdict.candidate
@@ -168,8 +172,8 @@ def test_path_stage_searches_more_solutions_when_every_kept_pair_fails(library):
     assert found.data["path_searched"] == [len(found.q_start) - 1, len(found.q_goal) - 1]
     for q, p in ((found.path.waypoints[0], task.start), (found.path.waypoints[-1], task.goal)):
         assert np.linalg.norm(robot.tcp_position(q) - np.array(p.position)) <= 1e-4
-        assert holds_payload(robot, task, q)
-    assert check_path(robot, task, found.path, task.dt / 10)[0]
+        assert holds_payload(robot, Load.of(task), q)
+    assert check_path(robot, Load.of(task), found.path, task.dt / 10)[0]
 
 
 def test_bitstar_can_follow_in_the_cascade(library):
@@ -179,8 +183,13 @@ def test_bitstar_can_follow_in_the_cascade(library):
     assert verdict.passed, verdict.reason
     found = verdict.candidate.data["obstacles"]
     assert found["solved_by"] == "bitstar" and found["order"] == ["proposed", "bitstar"]
-    collisions = collision_model(robot, task)
-    assert verify_path(robot, collisions, task, verdict.candidate.path)["min_clearance"] > 0
+    collisions = Problem.of(robot, task).collisions
+    assert (
+        verify_path(Problem.of(robot, task).with_collisions(collisions), verdict.candidate.path)[
+            "min_clearance"
+        ]
+        > 0
+    )
 
 
 def test_spread_covers_every_cluster():
@@ -204,7 +213,7 @@ def test_lazy_planning_replans_around_an_edge_the_certificate_rejects(library):
     marked invalid and the next round goes around it; every edge of the result is certified."""
     robot, _, _ = _scene(library, [])
     robot, task, _ = _scene(library, [_post(robot)])
-    collisions = collision_model(robot, task)
+    collisions = Problem.of(robot, task).collisions
 
     class Refusing(EdgeChecker):
         """Refuses (as if uncertified) the first edge ever certified."""
@@ -218,16 +227,16 @@ def test_lazy_planning_replans_around_an_edge_the_certificate_rejects(library):
                 return False
             return super()._check(segment)
 
-    checker = Refusing(robot, collisions, task)
+    checker = Refusing(Problem.of(robot, task).with_collisions(collisions))
     rng = np.random.default_rng(5)
-    starts = configuration_set(checker, task, "start", (Q_START,), rng).valid
-    goals = configuration_set(checker, task, "goal", (Q_GOAL,), rng).valid
+    starts = configuration_set(checker, checker.problem.start, (Q_START,), rng).valid
+    goals = configuration_set(checker, checker.problem.goal, (Q_GOAL,), rng).valid
     plan = plan_between(
         checker, list(starts), list(goals), planner="rrtconnect", budget=20000, seed=7
     )
     assert plan.result.ok and plan.rounds >= 2
     waypoints = plan.result.path.waypoints
-    fresh = EdgeChecker(robot, collisions, task)
+    fresh = EdgeChecker(Problem.of(robot, task).with_collisions(collisions))
     assert all(fresh.edge_ok(a, b) for a, b in itertools.pairwise(waypoints))
     assert checker.refused is not None
     edges = {(a.tobytes(), b.tobytes()) for a, b in itertools.pairwise(waypoints)}
@@ -237,14 +246,11 @@ def test_lazy_planning_replans_around_an_edge_the_certificate_rejects(library):
 def test_screen_checks_the_end_states(library):
     """RRTConnect's start tree leaves the validity of its new state to the motion check: an
     edge to a colliding state fails the screen on that state, before its samples."""
-    robot, _, _ = _scene(library, [])
+    robot, task, _ = _scene(library, [])
     link = robot.link_segments(Q_GOAL)[2].mean(axis=0)
-    free = EdgeChecker(
-        robot, collision_model(robot, _scene(library, [])[1]), _scene(library, [])[1]
-    )
-    assert free.screen_ok(Q_START, Q_GOAL)
+    assert EdgeChecker(Problem.of(robot, task)).screen_ok(Q_START, Q_GOAL)
     robot, task, _ = _scene(library, [Sphere(tuple(link), 0.05, "block")])
-    checker = EdgeChecker(robot, collision_model(robot, task), task)
+    checker = EdgeChecker(Problem.of(robot, task))
     assert checker.state_ok(Q_START) and checker.evaluations == 1
     assert not checker.screen_ok(Q_START, Q_GOAL)
     assert checker.evaluations == 2  # the end state, no sample of the edge
@@ -253,26 +259,25 @@ def test_screen_checks_the_end_states(library):
 
 
 def test_walks_from_the_least_violating_find_rare_valid_starts(library, monkeypatch):
-    """The paper's task, a composition whose start configurations are rare (the default run's
-    one miss: most of its start solutions hit O1 or are overloaded): the searches of the
-    solution set from random seeds find none here, the walks from the least violating
+    """The paper's task, a composition whose start configurations are rare (the previous
+    version's one miss: most of its start solutions hit O1 or are overloaded): the searches of
+    the solution set from random seeds find none here, the walks from the least violating
     solutions find several, each valid and on the target."""
     name = "B-J1-L3-J1-L1-J1-L3-J1-L1-J1-L1-EE2"
     task = Task.default()
-    robot = Robot.from_composition(parse_composition(name, library))
-    collisions = collision_model(robot, task)
+    problem = Problem.of(Robot.from_composition(parse_composition(name, library)), task)
 
-    def start_set(budget: goals.WalkBudget):
-        monkeypatch.setattr(goals, "WALKS", budget)
-        checker = EdgeChecker(robot, collisions, task)
-        return checker, configuration_set(checker, task, "start", (), np.random.default_rng(0))
+    def start_set(budget: WalkBudget):
+        monkeypatch.setattr("synth.planning.goals.WALKS", budget)
+        checker = EdgeChecker(problem)
+        rng = np.random.default_rng(0)
+        return checker, configuration_set(checker, problem.start, (), rng)
 
-    _, plain = start_set(goals.WalkBudget(rounds=0))
+    _, plain = start_set(WalkBudget(rounds=0))
     assert plain.pool == 0 and plain.walks == 0
-    checker, walked = start_set(goals.WalkBudget())
+    checker, walked = start_set(WalkBudget())
     assert walked.walks > 0 and walked.pool >= 8
-    target, settings = task.target(task.start), task.ik_settings(task.start)
     for q in walked.valid:
         assert checker.state_ok(q) and checker.violation(q) == 0.0
-        assert verify(robot, target, q, settings)[0]
+        assert verify(problem.robot, problem.start.target, q, problem.start.settings)[0]
     assert f"{walked.walks} walks from the least violating" in walked.describe()
