@@ -6,7 +6,9 @@ compositions the obstacles stage rejected, and plans each again with OMPL's plan
 cascade, ``--factor`` times the budget, ``--ik-factor`` times the valid start and goal
 configurations wanted, and another seed (an independent run, not a continuation). Every path
 the reference finds goes through the same fine re-check. Prints the misses with an exact
-one-sided 95 % Clopper-Pearson upper bound on the miss rate.
+one-sided 95 % Clopper-Pearson upper bound on the miss rate, and how many retries stopped at
+the lazy planner's cap of rounds (there the reference had fewer than ``--factor`` times the
+evaluations). ``--sample`` above the number of rejections retries all of them (a census).
 """
 
 from __future__ import annotations
