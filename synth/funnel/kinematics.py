@@ -7,8 +7,12 @@ those compositions are rejected with the distance the bounds prove. Then the scr
 :func:`synth.physics.ik.solve_batch` over all candidates of a batch with the same DOF and all
 their seeds at once, goal by goal (each only for those that reached the earlier goals). Each
 converged seed is then checked on the composition's URDF with Pinocchio (FK error and limits):
-only verified solutions count. Targets with an orientation go on, from the position
-solutions and the same seeds, to the Pinocchio solver with the orientation error.
+only verified solutions count. A target with an orientation is screened on its position first
+and then, for the candidates whose position is reached, on position and orientation at once
+(:func:`synth.physics.ik.solve_batch_pose`, batched as the position screen,
+:mod:`synth.funnel.oriented`) from the position screen's iterates and the same seeds;
+Pinocchio's check applies the same orientation test
+(:func:`synth.model.targets.orientation_within`).
 """
 
 from __future__ import annotations
@@ -17,11 +21,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from synth.funnel.oriented import Turn, misturned_reason, screen_oriented
 from synth.funnel.stage import Candidate, Context, Stage, Verdict
 from synth.model.targets import IKSettings, Target
 from synth.model.task import Task
 from synth.physics.chain import ChainBatch, ChainSpec
-from synth.physics.ik import distinct, draw_seeds, seed_rng, solve, solve_batch, verify
+from synth.physics.ik import distinct, draw_seeds, seed_rng, solve_batch, verify
 from synth.physics.problem import Goal, task_goals
 from synth.physics.robot import Robot
 from synth.physics.workspace import WorkspaceBounds
@@ -95,10 +100,12 @@ class KinematicsStage(Stage):
         # The screen, goal by goal: each only for the candidates that reached the earlier ones.
         converged: list[dict[int, list[np.ndarray]]] = []
         closest: list[dict[int, float]] = []
+        turned: list[dict[int, Turn]] = []
         alive = np.arange(len(group))
         for k, goal in enumerate(goals):
             columns = (alive[:, None] * S + np.arange(S)).ravel()
             sub = batch if len(alive) == len(group) else batch.take(columns)
+            turned.append({})
             if not len(alive):
                 converged.append({})
                 closest.append({})
@@ -113,6 +120,10 @@ class KinematicsStage(Stage):
                 }
             )
             closest.append({int(g): float(err[row].min()) for row, g in enumerate(alive)})
+            if goal.target.rotation is not None and converged[k]:  # position and orientation
+                converged[k], turned[k] = screen_oriented(
+                    sub, q, ok, alive, sorted(converged[k]), seeds[k], goal.target, goal.settings
+                )
             alive = np.array(sorted(converged[k]), dtype=int)
         # The check: each solution on the composition's URDF, through Pinocchio.
         verdicts = []
@@ -120,24 +131,21 @@ class KinematicsStage(Stage):
             failed = next((k for k in range(len(goals)) if g not in converged[k]), None)
             if failed is not None:
                 reached = len(converged[failed - 1].get(g, ())) if failed else None
-                reason = self._unreachable(goals, failed, closest[failed][g], S, reached)
+                turn = turned[failed].get(g)
+                if turn is not None:
+                    reason = misturned_reason(goals[failed], turn, S)
+                else:
+                    reason = self._unreachable(goals, failed, closest[failed][g], S, reached)
                 verdicts.append(Verdict(False, reason, c))
                 continue
             found: list[list[np.ndarray]] = []
             problem = context.problem(c.composition, task)
             for k, goal in enumerate(goals):
                 found.append(
-                    self._verified(
-                        problem.robot,
-                        goal.target,
-                        goal.settings,
-                        converged[k][g],
-                        seeds[k][:, g * S : (g + 1) * S].T,
-                    )
+                    self._verified(problem.robot, goal.target, goal.settings, converged[k][g])
                 )
                 if not found[k]:
-                    off = _orientation_gap(problem.robot, goal.target, converged[k][g])
-                    reason = self._unverified(goal, len(converged[k][g]), S, off)
+                    reason = self._unverified(goal, len(converged[k][g]), S)
                     verdicts.append(Verdict(False, reason, c))
                     break
             else:
@@ -146,19 +154,12 @@ class KinematicsStage(Stage):
 
     @staticmethod
     def _verified(
-        robot: Robot,
-        target: Target,
-        settings: IKSettings,
-        position_solutions: list[np.ndarray],
-        seeds: np.ndarray,
+        robot: Robot, target: Target, settings: IKSettings, screened: list[np.ndarray]
     ) -> list[np.ndarray]:
-        """Solutions that pass Pinocchio's FK check, distinct, at most max_solutions."""
-        if target.rotation is not None:
-            # Orientation: polish every seed, the position solutions first, with the full error.
-            starts = np.array(position_solutions + list(seeds))
-            return solve(robot, target, settings, seeds=starts)
+        """Solutions that pass Pinocchio's FK check (position, orientation, limits), distinct,
+        at most max_solutions."""
         kept: list[np.ndarray] = []
-        for q in position_solutions:
+        for q in screened:
             ok, _ = verify(robot, target, q, settings)
             if ok and distinct(kept, q):
                 kept.append(q)
@@ -182,32 +183,11 @@ class KinematicsStage(Stage):
         return reason
 
     @staticmethod
-    def _unverified(goal: Goal, converged: int, seeds: int, off: float | None = None) -> str:
-        """The reason for a goal whose screened solutions all fail the check on the URDF;
-        for an oriented goal, how far the screen's position solutions are turned from it."""
+    def _unverified(goal: Goal, converged: int, seeds: int) -> str:
+        """The reason for a goal whose screened solutions all fail the check on the URDF."""
         wp = goal.waypoint
         check = "Pinocchio FK, limits" + (", orientation" if wp.rpy is not None else "")
-        reason = (
+        return (
             f"kinematics: no IK solution at {goal.called} passes the check on the URDF "
             f"({check}): {converged} of {seeds} seeds reach it in the screen, none is confirmed"
         )
-        if off is not None:
-            reason += (
-                f"; their TCP is turned {off:.3f} rad or more from {goal.called}'s orientation "
-                f"(tolerance {wp.orientation_tolerance:g} rad) and no polish from them and "
-                f"the seeds meets it"
-            )
-        return reason
-
-
-def _orientation_gap(robot: Robot, target: Target, solutions: list[np.ndarray]) -> float | None:
-    """The smallest angle [rad] between the target's orientation and the TCP's at the
-    position solutions (None for a position target): ``arccos((tr(R_t R^T) - 1) / 2)``."""
-    if target.rotation is None or not solutions:
-        return None
-    angles = []
-    for q in solutions:
-        R = robot.tcp_pose(q)[:3, :3]
-        cosine = (np.trace(target.rotation @ R.T) - 1.0) / 2.0
-        angles.append(float(np.arccos(np.clip(cosine, -1.0, 1.0))))
-    return min(angles)
