@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import functools
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,6 +105,7 @@ def configuration_set(
     kept: Sequence[np.ndarray],
     rng: np.random.Generator,
     label: str | None = None,
+    also: Callable[[np.ndarray], bool] | None = None,
 ) -> ConfigurationSet:
     """The valid configurations at the task's start or goal: a search of the target's solution
     set (:func:`synth.physics.solutions.search_solutions`, from the kept solutions, random
@@ -113,7 +114,8 @@ def configuration_set(
     ``goal_samples`` are valid (the solutions found collide or are overloaded), a second
     search with ESCALATE times the seeds adds its distinct solutions, and where still too few
     are, :func:`walk_to_valid` walks from the least violating ones (``label``: how the set is
-    named in reasons, the goal's label by default; validity: ``checker``'s segment)."""
+    named in reasons, the goal's label by default; validity: ``checker``'s segment, and
+    ``also`` when given)."""
     settings = checker.problem.planner
     want = max(1, settings.goal_samples)
     search = functools.partial(
@@ -124,7 +126,7 @@ def configuration_set(
         rng,
         POOL * want,
         starts=kept,
-        accept=checker.state_ok,
+        accept=checker.state_ok if also is None else lambda q: checker.state_ok(q) and also(q),
     )
     found = search(seeds=settings.goal_samples)
     accepted, rejected = list(found.accepted), list(found.rejected)
@@ -143,6 +145,9 @@ def configuration_set(
             want - len(accepted),
             WALKS,
         )
+        if also is not None:  # the next segment's load too
+            found_r += [q for q in found_v if not also(q)]
+            found_v = [q for q in found_v if also(q)]
         accepted, rejected = accepted + found_v, rejected + found_r
     failures: Counter[str] = Counter()
     example = ""
@@ -241,6 +246,14 @@ def _elite(pool: list[tuple[float, np.ndarray]], count: int, separation: float) 
             if len(chosen) == count:
                 break
     return chosen
+
+
+def fixed_set(checker: EdgeChecker, label: str, q: np.ndarray) -> ConfigurationSet:
+    """The set of one given configuration (a later segment starts where the last one ended)."""
+    if checker.state_ok(q):
+        return ConfigurationSet(label, (q,), 1, 1, 1, {}, "")
+    kind, why = checker.failure(q)
+    return ConfigurationSet(label, (), 0, 1, 1, {kind: 1}, why)
 
 
 def spread(configurations: Sequence[np.ndarray], count: int) -> tuple[np.ndarray, ...]:
