@@ -16,12 +16,13 @@ from synth.funnel.path import PathStage
 from synth.funnel.stage import Candidate, Context
 from synth.model.composition import parse_composition
 from synth.model.task import Sphere, Task, Waypoint
+from synth.physics.ik import verify
 from synth.physics.path import JointPath
 from synth.physics.problem import Problem
 from synth.physics.robot import Robot
 from synth.physics.torques import Load, check_path, holds_payload
 from synth.planning.edges import EdgeChecker
-from synth.planning.goals import configuration_set, spread
+from synth.planning.goals import WalkBudget, configuration_set, spread
 from synth.planning.ompl import plan_between
 from tests.utils import small_task, without_seconds
 
@@ -240,3 +241,43 @@ def test_lazy_planning_replans_around_an_edge_the_certificate_rejects(library):
     assert checker.refused is not None
     edges = {(a.tobytes(), b.tobytes()) for a, b in itertools.pairwise(waypoints)}
     assert checker.refused not in edges
+
+
+def test_screen_checks_the_end_states(library):
+    """RRTConnect's start tree leaves the validity of its new state to the motion check: an
+    edge to a colliding state fails the screen on that state, before its samples."""
+    robot, task, _ = _scene(library, [])
+    link = robot.link_segments(Q_GOAL)[2].mean(axis=0)
+    assert EdgeChecker(Problem.of(robot, task)).screen_ok(Q_START, Q_GOAL)
+    robot, task, _ = _scene(library, [Sphere(tuple(link), 0.05, "block")])
+    checker = EdgeChecker(Problem.of(robot, task))
+    assert checker.state_ok(Q_START) and checker.evaluations == 1
+    assert not checker.screen_ok(Q_START, Q_GOAL)
+    assert checker.evaluations == 2  # the end state, no sample of the edge
+    assert checker.edge_failures == {"link hits block": 1}
+    assert not checker.edge_ok(Q_GOAL, Q_START)  # the cache, either direction
+
+
+def test_walks_from_the_least_violating_find_rare_valid_starts(library, monkeypatch):
+    """The paper's task, a composition whose start configurations are rare (the previous
+    version's one miss: most of its start solutions hit O1 or are overloaded): the searches of
+    the solution set from random seeds find none here, the walks from the least violating
+    solutions find several, each valid and on the target."""
+    name = "B-J1-L3-J1-L1-J1-L3-J1-L1-J1-L1-EE2"
+    task = Task.default()
+    problem = Problem.of(Robot.from_composition(parse_composition(name, library)), task)
+
+    def start_set(budget: WalkBudget):
+        monkeypatch.setattr("synth.planning.goals.WALKS", budget)
+        checker = EdgeChecker(problem)
+        rng = np.random.default_rng(0)
+        return checker, configuration_set(checker, problem.start, (), rng)
+
+    _, plain = start_set(WalkBudget(rounds=0))
+    assert plain.pool == 0 and plain.walks == 0
+    checker, walked = start_set(WalkBudget())
+    assert walked.walks > 0 and walked.pool >= 8
+    for q in walked.valid:
+        assert checker.state_ok(q) and checker.violation(q) == 0.0
+        assert verify(problem.robot, problem.start.target, q, problem.start.settings)[0]
+    assert f"{walked.walks} walks from the least violating" in walked.describe()

@@ -30,6 +30,8 @@ EDGE_STEP = 0.05
 """Largest joint step between the samples of an edge's check [rad | m]."""
 SCREEN = 4
 """The screen before an edge's certificate looks at every SCREEN-th sample."""
+DEPTH_SCALE = 0.05
+"""A penetration of this depth [m] counts as a 100 % overload (:meth:`EdgeChecker.violation`)."""
 
 
 def describe_state(problem: Problem, q: np.ndarray, segment: int = 0) -> str:
@@ -111,9 +113,26 @@ class EdgeChecker:
             kind = self._kinds[pair] = failure_kind(why)
         return kind, why
 
+    def violation(self, q: np.ndarray) -> float:
+        """How far q is from valid (0 when :meth:`state_ok` accepted it): its collision's
+        penetration depth [m] over :data:`DEPTH_SCALE`, plus the worst load ratio's excess
+        over 1 (computed for colliding states too); inf outside the limits. For ranking
+        invalid configurations (the start and goal sets' walks), after :meth:`state_ok`."""
+        key = q.tobytes()
+        if self.state_ok(q):
+            return 0.0
+        if key not in self._why:
+            return math.inf
+        contact = self._why[key]
+        depth = 0.0 if contact is None else max(0.0, -contact[1])
+        tau = holding_torques(self.robot, self.load, q)
+        excess = max(0.0, float(np.max(np.abs(tau) / self.robot.effort, initial=0.0)) - 1.0)
+        return depth / DEPTH_SCALE + excess
+
     def screen_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """The lazy test of the cubic segment from a to b (cached, in either direction): every
-        SCREEN-th of its samples collision-free and holding the payload, or, once the segment
+        """The lazy test of the cubic segment from a to b (cached, in either direction): both
+        ends valid states and every SCREEN-th of its samples collision-free and holding the
+        payload, or, once the segment
         was certified, the certificate's answer. Necessary for :meth:`edge_ok`, not sufficient:
         a path of screened edges is certified edge by edge before it counts."""
         key = a.tobytes() + b.tobytes()
@@ -126,6 +145,10 @@ class EdgeChecker:
         return known
 
     def _screen(self, a: np.ndarray, b: np.ndarray) -> bool:
+        for q in (a, b):  # RRTConnect's start tree leaves its new state to the motion check
+            if not self.state_ok(q):
+                self.edge_failures[self.failure(q)[0]] += 1
+                return False
         steps = max(2, math.ceil(float(np.abs(b - a).max(initial=0.0)) / EDGE_STEP))
         m = max(2, steps // SCREEN)
         s = cubic_blend(np.arange(1, m) / m)[:, None]

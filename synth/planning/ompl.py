@@ -38,7 +38,7 @@ LABELS = {"rrtconnect": "OMPL RRTConnect", "bitstar": "OMPL BIT*"}
 SHORTCUT_SHARE = 0.25
 """Share of the budget (beyond it) that the shortcutting may spend."""
 MAX_ROUNDS = 64
-"""Most lazy planning rounds (each ends at an edge of a found path that fails certification)."""
+"""Most lazy planning rounds (each ends at a found path with an edge that fails certification)."""
 
 
 def load_ompl() -> tuple[ModuleType, ModuleType, ModuleType]:
@@ -127,11 +127,9 @@ def plan_between(
         found = _solve(checker, starts, goals, planner, limit, seed)
         if found is None:
             break
-        failed = next(
-            (i for i in range(len(found) - 1) if not checker.edge_ok(found[i], found[i + 1])),
-            None,
-        )
-        if failed is None:
+        # every edge of the path certified, so that all that fail are marked in one round
+        failed = [i for i in range(len(found) - 1) if not checker.edge_ok(found[i], found[i + 1])]
+        if not failed:
             states = found
             break
     planning = checker.evaluations - spent_before
