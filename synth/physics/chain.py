@@ -160,15 +160,7 @@ class ChainBatch:
         Returns:
             p_tcp (3, M), joint origins (n, 3, M), joint axes (n, 3, M), all in the base frame.
         """
-        n, M = self.n, q.shape[1]
-        R = np.broadcast_to(self.R[0], (3, 3, M)).copy()
-        p = np.broadcast_to(self.p[0], (3, M)).copy()
-        origins = np.empty((n, 3, M))
-        axes = np.empty((n, 3, M))
-        for i in range(n):
-            origins[i] = p
-            axes[i] = R[:, 2]
-            _, _, R, p = self._step(i, q[i], R, p)
+        _, p, origins, axes = self.pose(q)
         return p, origins, axes
 
     def pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
