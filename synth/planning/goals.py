@@ -5,11 +5,12 @@ keeps those that hold the payload; at an obstacle they may all collide, or be cu
 other by a joint limit, while other solutions of the same target are free. So each target's
 set is searched further, from the kept solutions, until :data:`POOL` times ``goal_samples``
 valid ones (within limits, collision-free, holding the payload) are found or the search's
-rounds end, and ``goal_samples`` of them, spread over the pool by farthest-point selection in
-joint space, go to the planner: the first valid configurations a search finds cluster (around
-its seeds, often on one side of an obstacle), a spread set covers the branches and the
-self-motion manifold the search reached. The set remembers how many configurations were
-tried and why the others failed, for the composition's reason.
+rounds end, and all of them go to the planner, in the order of farthest-point selection in
+joint space: the first valid configurations a search finds cluster (around its seeds, often
+on one side of an obstacle), the spread order covers the branches and the self-motion
+manifold the search reached first (a narrow passage may be reachable from a few of them
+only, so the planner gets the whole pool, not a spread subset). The set remembers how many
+configurations were tried and why the others failed, for the composition's reason.
 """
 
 from __future__ import annotations
@@ -85,7 +86,7 @@ class ConfigurationSet:
     walks: int = 0
 
     def describe(self) -> str:
-        """E.g. '40 of 130 goal configurations valid, 32 of them spread for the planner (from
+        """E.g. '140 of 300 goal configurations valid, 128 of them spread for the planner (from
         8 kept solutions and a search of the solution set; invalid: link hits O2 90; e.g. ...)'."""
         text = f"{self.pool} of {self.tried} {self.label} configurations valid"
         if len(self.valid) < self.pool:
@@ -110,7 +111,7 @@ def configuration_set(
     """The valid configurations at the task's start or goal: a search of the target's solution
     set (:func:`synth.physics.solutions.search_solutions`, from the kept solutions, random
     seeds and null-space walks) until POOL x ``goal_samples`` valid ones are found or its
-    rounds end; ``goal_samples`` of them spread by :func:`spread`. Where fewer than
+    rounds end; all of them, in :func:`spread`'s order. Where fewer than
     ``goal_samples`` are valid (the solutions found collide or are overloaded), a second
     search with ESCALATE times the seeds adds its distinct solutions, and where still too few
     are, :func:`walk_to_valid` walks from the least violating ones (``label``: how the set is
@@ -157,7 +158,7 @@ def configuration_set(
         example = example or why
     return ConfigurationSet(
         goal.label if label is None else label,
-        spread(accepted, want),
+        spread(accepted, POOL * want),
         len(accepted),
         len(accepted) + len(rejected),
         len(kept),
