@@ -133,7 +133,6 @@ def test_the_recheck_checks_an_oriented_goal(folder):
     import io
 
     import yourdfpy
-    from scipy.spatial.transform import Rotation
 
     task, name, urdf, kinds, waypoints = _survivor(folder)
     robot = yourdfpy.URDF.load(io.StringIO(urdf), load_meshes=False)
@@ -141,15 +140,7 @@ def test_the_recheck_checks_an_oriented_goal(folder):
     robot.update_cfg(dict(zip(joints, waypoints[-1], strict=True)))
     R = robot.get_transform("tcp", robot.base_link)[:3, :3]  # base = world here
     dt = task["dt"] / task["planner"]["check_factor"]
-    for turn, tolerance, ok in (
-        (0.0, 1e-3, True),
-        (0.01, 1e-3, False),
-        (0.01, [0.02, 1e-3, 1e-3], True),
-    ):
-        changed = copy.deepcopy(task)
-        rpy = Rotation.from_matrix(R @ Rotation.from_rotvec([turn, 0, 0]).as_matrix())
-        changed["goal"]["rpy"] = [float(v) for v in rpy.as_euler("xyz")]  # URDF rpy
-        changed["goal"]["orientation_tolerance"] = tolerance  # per axis: 0.02 about x
+    for changed, ok in _turned_goals(task, R):
         report = recheck_path(urdf, kinds, waypoints, changed, dt, name, "path")
         assert report.ok == ok, report.problems
         if not ok:
@@ -163,7 +154,6 @@ def test_the_integrity_check_tests_the_ik_solutions_orientation(folder):
     import io
 
     import yourdfpy
-    from scipy.spatial.transform import Rotation
 
     from synth.io.integrity import _ik_problems
 
@@ -175,6 +165,21 @@ def test_the_integrity_check_tests_the_ik_solutions_orientation(folder):
     robot = yourdfpy.URDF.load(io.StringIO(urdf), load_meshes=False)
     robot.update_cfg(dict(zip(robot.actuated_joint_names, q_goal[0], strict=True)))
     R = robot.get_transform("tcp", robot.base_link)[:3, :3]  # base = world here
+    for changed, ok in _turned_goals(task, R):
+        problems = _ik_problems(folder, name, name, document, record, changed, None)
+        assert (problems == []) == ok, problems
+        if not ok:
+            assert (
+                "ik_solutions.goal[0]: turned 0.01 rad from the goal's orientation" in problems[0]
+            )
+
+
+def _turned_goals(task: dict, R: np.ndarray):
+    """(task with its goal set to the TCP orientation R turned about x, whether it passes): the
+    same orientation, turned 0.01 rad under an angle of 1e-3 rad, and turned 0.01 rad under a
+    per-axis bound of 0.02 rad about x."""
+    from scipy.spatial.transform import Rotation
+
     for turn, tolerance, ok in (
         (0.0, 1e-3, True),
         (0.01, 1e-3, False),
@@ -182,11 +187,6 @@ def test_the_integrity_check_tests_the_ik_solutions_orientation(folder):
     ):
         changed = copy.deepcopy(task)
         rpy = Rotation.from_matrix(R @ Rotation.from_rotvec([turn, 0, 0]).as_matrix())
-        changed["goal"]["rpy"] = [float(v) for v in rpy.as_euler("xyz")]
+        changed["goal"]["rpy"] = [float(v) for v in rpy.as_euler("xyz")]  # URDF rpy
         changed["goal"]["orientation_tolerance"] = tolerance
-        problems = _ik_problems(folder, name, name, document, record, changed, None)
-        assert (problems == []) == ok, problems
-        if not ok:
-            assert (
-                "ik_solutions.goal[0]: turned 0.01 rad from the goal's orientation" in problems[0]
-            )
+        yield changed, ok
