@@ -5,8 +5,9 @@ they entered it), takes every ``--stride``-th of them from ``--offset``, and run
 on each in this process. Prints the CPU time (``time.process_time``: steadier than wall time
 on a shared machine) of the whole stage, of the proposed planner, of the start and goal set
 searches and of RRTConnect's planning (the rest is the fine re-check and the records), split
-between the compositions the cascade solves and those it does not, and writes the verdicts to
-a JSON file so that two versions can be compared on the same sample::
+between the compositions the cascade solves and those it does not, and writes the verdicts
+(with each planner's evaluations and set sizes) to a JSON file so that two versions can be
+compared on the same sample (``path``: a hash of the final path's waypoints)::
 
     python scripts/bench_cascade.py results/ --stride 10 --out /tmp/after.json
     python scripts/bench_cascade.py results/ --stride 10 --profile /tmp/prof.txt
@@ -15,6 +16,7 @@ a JSON file so that two versions can be compared on the same sample::
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import time
 from collections import defaultdict
@@ -34,6 +36,9 @@ from synth.physics.path import JointPath
 from synth.physics.problem import Problem
 from synth.physics.solutions import solution_pairs
 from synth.physics.torques import check_path
+
+STEP_KEYS = ("planner", "ok", "evaluations", "planning_evaluations", "rounds", "starts", "goals")
+"""What the verdicts file keeps of each planner's step (to compare two versions' work)."""
 
 
 def entered(enumeration: Enumeration, context: Context, task: Task, record: Record) -> Candidate:
@@ -102,11 +107,15 @@ def main() -> None:
         for part, seconds in spent.items():
             cpu[f"{part}, {outcome}"] += seconds - before.get(part, 0.0)
         sets = spent["sets"] - before.get("sets", 0.0)
+        entry = verdict.candidate.data["obstacles"]
         out[record.name] = {
             "passed": verdict.passed,
-            "solved_by": verdict.candidate.data["obstacles"]["solved_by"],
+            "solved_by": entry["solved_by"],
             "cpu": round(total, 4),
             "sets_cpu": round(sets, 4),
+            "reason": verdict.reason,
+            "path": hashlib.sha256(repr(entry.get("waypoints")).encode()).hexdigest()[:16],
+            "steps": [{k: s.get(k) for k in STEP_KEYS} for s in entry["steps"]],
         }
         by = out[record.name]["solved_by"]
         print(f"{record.name}: {outcome} by {by} {total:.2f} s", flush=True)
