@@ -50,6 +50,7 @@ they come from Coal.
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -78,6 +79,9 @@ lower bound (0.92 mm in two runs of about 40,000 random pairs,
 REFINE = 0.02
 """[m] Self pairs whose enclosing capsules are closer than this get the cylinders' distance."""
 
+
+_MIN_DISTANCE = operator.attrgetter("min_distance")
+"""A Coal ``DistanceResult``'s distance [m]."""
 
 GJK_SHAPES = frozenset({"box", "cylinder", "capsule"})
 """Obstacle shapes whose distance to a cylinder Coal computes by GJK (see the module docstring)."""
@@ -282,6 +286,11 @@ class CollisionModel:
             own.addCollisionPair(pin.CollisionPair(a, b))
         self._world, self._world_data = world, pin.GeometryData(world)
         self._own, self._own_data = own, pin.GeometryData(own)
+        # The results' Python objects, taken once: they refer to the data's own results
+        # (updated in place by every computeDistances), and indexing distanceResults anew
+        # costs about 2 us a read against 0.3 us.
+        self._world_results = list(self._world_data.distanceResults)
+        self._own_results = list(self._own_data.distanceResults)
         self._shapes, self._self_pairs = shapes, self_pairs
         self._self_values: np.ndarray | None = None  # refined self values at the last q
         self.n_obstacle_pairs = len(obstacle_pairs)
@@ -303,6 +312,10 @@ class CollisionModel:
     @cached_property
     def _exact_data(self) -> pin.GeometryData:
         return pin.GeometryData(self._exact)
+
+    @cached_property
+    def _exact_results(self) -> list[coal.DistanceResult]:
+        return list(self._exact_data.distanceResults)
 
     @cached_property
     def _batched(self) -> tuple[ChainBatch, BatchedShapes]:
@@ -484,16 +497,18 @@ class CollisionModel:
         Self values are lower bounds on the distance of the two shapes (see
         :meth:`_self_distances`).
         """
-        model, data = self.robot.model, self.robot.data
+        robot = self.robot
         d_world, i_world, d_own, i_own = np.inf, -1, np.inf, -1
         q = np.asarray(q, dtype=float)
         self._self_values = None
         if self.n_obstacle_pairs:
-            i_world = pin.computeDistances(model, data, self._world, self._world_data, q)
-            d_world = self._world_data.distanceResults[i_world].min_distance
+            i_world = pin.computeDistances(
+                robot.model, robot.data, self._world, self._world_data, q
+            )
+            d_world = self._world_results[i_world].min_distance
         else:
-            pin.forwardKinematics(model, data, q)
-        if len(self.pairs) > self.n_obstacle_pairs:
+            pin.forwardKinematics(robot.model, robot.data, q)
+        if self._own_results:
             d_own, k = self._self_distances()
             i_own = self.n_obstacle_pairs + k
         return d_world, i_world, d_own, i_own
@@ -511,10 +526,10 @@ class CollisionModel:
         model, data = self.robot.model, self.robot.data
         pin.updateGeometryPlacements(model, data, self._own, self._own_data)
         k = pin.computeDistances(self._own, self._own_data)
-        closest = self._own_data.distanceResults[k].min_distance
+        closest = self._own_results[k].min_distance
         if closest > REFINE:
             return closest, k
-        values = np.array([r.min_distance for r in self._own_data.distanceResults])
+        values = np.fromiter(map(_MIN_DISTANCE, self._own_results), float, len(self._own_results))
         pin.updateGeometryPlacements(model, data, self._exact, self._exact_data)
         for i in np.flatnonzero(values <= REFINE):
             exact = pin.computeDistance(self._exact, self._exact_data, int(i)).min_distance
@@ -528,14 +543,11 @@ class CollisionModel:
         configuration of the last :meth:`clearances` call (the body's first). For a self pair
         whose cylinders were not refined, those of the enclosing capsules."""
         if pair < self.n_obstacle_pairs:
-            result = self._world_data.distanceResults[pair]
+            result = self._world_results[pair]
         else:
             k = pair - self.n_obstacle_pairs
             refined = self._self_values is not None and self._self_values[k] <= REFINE
-            if refined:
-                result = self._exact_data.distanceResults[k]
-            else:
-                result = self._own_data.distanceResults[k]
+            result = self._exact_results[k] if refined else self._own_results[k]
         return np.array([result.getNearestPoint1(), result.getNearestPoint2()])
 
     def closest_along(self, Q: np.ndarray) -> np.ndarray:
@@ -608,10 +620,10 @@ class CollisionModel:
         return self._read_all()
 
     def _read_all(self) -> np.ndarray:
-        world = [r.min_distance for r in self._world_data.distanceResults]
+        world = list(map(_MIN_DISTANCE, self._world_results))
         if self._self_values is not None:
             return np.concatenate([world, self._self_values])
-        return np.array(world + [r.min_distance for r in self._own_data.distanceResults])
+        return np.array(world + list(map(_MIN_DISTANCE, self._own_results)))
 
     # ---------------------------------------------------------------- paths
 

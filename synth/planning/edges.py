@@ -1,7 +1,7 @@
 """Certified joint-space edges with a deterministic cost count, for the sampling planners.
 
 A state is valid when it is within the limits, collision-free (obstacles and self) and holds
-the payload (:func:`~synth.funnel.static.holds_payload`). An edge between two valid states is
+the payload (:func:`~synth.physics.torques.holds_payload`). An edge between two valid states is
 the single cubic segment between them (a straight line in joint space), valid when certified
 as :func:`~synth.planning.avoidance.segment_ok` certifies a segment: torques within the limits and
 no
@@ -20,11 +20,20 @@ import re
 from collections import Counter
 
 import numpy as np
+import pinocchio as pin
 
 from synth.physics.collision import Contact
 from synth.physics.path import JointPath, cubic_blend
 from synth.physics.problem import Problem
-from synth.physics.torques import check_path, describe_excess, holding_torques, holds_payload
+from synth.physics.robot import Robot
+from synth.physics.torques import (
+    LIMIT_RTOL,
+    Load,
+    check_path,
+    describe_excess,
+    holding_torques,
+    holds_payload,
+)
 
 EDGE_STEP = 0.05
 """Largest joint step between the samples of an edge's check [rad | m]."""
@@ -32,6 +41,37 @@ SCREEN = 4
 """The screen before an edge's certificate looks at every SCREEN-th sample."""
 DEPTH_SCALE = 0.05
 """A penetration of this depth [m] counts as a 100 % overload (:meth:`EdgeChecker.violation`)."""
+
+
+class PayloadTest:
+    """:func:`~synth.physics.torques.holds_payload` of one robot and load, with the wrench and
+    the limits taken once (most of that call's cost is argument handling).
+
+    The torques' magnitudes are those of :meth:`~synth.physics.robot.Robot.static_torques`
+    bit for bit: the same Pinocchio Jacobian and the same products, ``|J_v^T f + J_w^T n|``;
+    without a moment its term is left out (adding the zeros it gives changes no magnitude).
+    A load with the modules' weight goes to ``holds_payload`` itself."""
+
+    def __init__(self, robot: Robot, load: Load):
+        self.robot, self.load = robot, load
+        self._force = np.asarray(load.force, dtype=float)
+        self._moment = np.asarray(load.moment, dtype=float)
+        self._limit = robot.effort * (1.0 + LIMIT_RTOL)
+        self._model, self._data, self._frame = robot.model, robot.data, robot.tcp_frame
+        self._own = load.gravity is not None
+        self._twist = bool(np.any(self._moment != 0.0))
+
+    def __call__(self, q: np.ndarray) -> bool:
+        """|tau_i| <= tau_max_i for every joint at q (nq,)."""
+        if self._own:
+            return holds_payload(self.robot, self.load, q)
+        J = pin.computeFrameJacobian(
+            self._model, self._data, q, self._frame, pin.LOCAL_WORLD_ALIGNED
+        )
+        tau = J[:3].T @ self._force
+        if self._twist:
+            tau = tau + J[3:].T @ self._moment
+        return bool((np.abs(tau) <= self._limit).all())
 
 
 def describe_state(problem: Problem, q: np.ndarray, segment: int = 0) -> str:
@@ -63,6 +103,7 @@ class EdgeChecker:
         self.robot = robot = problem.robot
         self.collisions = problem.collisions
         self.load = problem.loads[segment]
+        self.holds = PayloadTest(robot, self.load)
         self.evaluations = 0
         self.edge_failures: Counter[str] = Counter()
         self._edges: dict[bytes, bool] = {}
@@ -89,7 +130,7 @@ class EdgeChecker:
         if d_world <= 0.0 or d_own <= 0.0:  # the closest pair, as CollisionModel.first_contact
             self._why[q.tobytes()] = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
             return False
-        if not holds_payload(self.robot, self.load, q):
+        if not self.holds(q):
             self._why[q.tobytes()] = None
             return False
         return True
@@ -160,8 +201,9 @@ class EdgeChecker:
             if d_world <= 0.0 or d_own <= 0.0:
                 self._count_contact(*((i_world, d_world) if d_world <= d_own else (i_own, d_own)))
                 return False
+        holds = self.holds
         for q in Q:  # after the collisions: most rejected edges collide
-            if not holds_payload(self.robot, self.load, q):
+            if not holds(q):
                 self.edge_failures["overloaded"] += 1
                 return False
         return True

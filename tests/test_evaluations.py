@@ -1,0 +1,116 @@
+"""The sampling planners' evaluations: the quick paths compute what the plain ones do."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from synth.model.task import Task
+from synth.physics.collision import REFINE, CollisionModel
+from synth.physics.problem import Problem
+from synth.physics.robot import Robot
+from synth.physics.torques import Load, holding_torques, holds_payload
+from synth.planning.edges import EdgeChecker, PayloadTest
+from tests.utils import random_compositions
+
+
+def _problems(library, count: int, seed: int) -> list[Problem]:
+    task = Task.default()
+    return [
+        Problem.of(Robot.from_composition(c), task)
+        for c in random_compositions(library, count, seed, min_dof=4)
+    ]
+
+
+def test_payload_test_is_holds_payload(library):
+    rng = np.random.default_rng(3)
+    loads = [
+        Load(np.array([0.0, 0.0, -50.0]), np.zeros(3)),
+        Load(rng.normal(size=3) * 30, rng.normal(size=3) * 5),
+        Load(np.array([0.0, 0.0, -20.0]), np.zeros(3), np.array([0.0, 0.0, -9.81])),
+    ]
+    checked = {True: 0, False: 0}
+    for problem in _problems(library, 12, 5):
+        robot = problem.robot
+        Q = rng.uniform(robot.lower, robot.upper, size=(40, robot.nq))
+        for load in loads:
+            # limits at some configurations' own torques: the test's boundary is exercised
+            robot.effort = np.abs(holding_torques(robot, load, Q[0])) * (1.0 + 1e-9)
+            test = PayloadTest(robot, load)
+            for q in Q:
+                assert test(q) == holds_payload(robot, load, q)
+                checked[test(q)] += 1
+            robot.effort = np.abs(holding_torques(robot, load, Q[1])) / (1.0 + 3e-9)
+            test = PayloadTest(robot, load)
+            assert not test(Q[1]) and not holds_payload(robot, load, Q[1])
+            assert all(test(q) == holds_payload(robot, load, q) for q in Q)
+    assert checked[True] > 50 and checked[False] > 50
+
+
+def _fresh_values(model: CollisionModel, q: np.ndarray) -> tuple[float, float]:
+    """The closest obstacle and self values at q read through a new model's results."""
+    other = CollisionModel(model.robot, model.obstacles)
+    d_world, _, d_own, _ = other.clearances(q)
+    return d_world, d_own
+
+
+def test_clearances_read_the_results_of_the_last_call(library):
+    """The model keeps its results' Python objects: each call's values are the current ones
+    (equal to a new model's and to the data's results read anew), where no self pair is
+    refined (the refinement's GJK warm-starts from its last call, so a repeat may differ in
+    the last digits)."""
+    rng = np.random.default_rng(11)
+    refined = 0
+    for problem in _problems(library, 6, 8):
+        model, robot = problem.collisions, problem.robot
+        for q in rng.uniform(robot.lower, robot.upper, size=(25, robot.nq)):
+            d_world, i_world, d_own, i_own = model.clearances(q)
+            if d_own <= REFINE:  # Coal's GJK on cylinders starts from its last guess
+                refined += 1
+                continue
+            assert (d_world, d_own) == _fresh_values(model, q)
+            values = model.distances(q)
+            assert values[i_world] == d_world and values[i_own] == d_own
+            assert values[: model.n_obstacle_pairs].min() == d_world
+            assert values[model.n_obstacle_pairs :].min() == d_own
+            results = model._world_data.distanceResults, model._own_data.distanceResults
+            assert [r.min_distance for rs in results for r in rs] == list(values)
+    assert refined < 100
+
+
+def test_state_and_screen_count_as_before(library):
+    """An edge's screen counts one evaluation per end state not seen and per sample up to
+    the first contact, whatever computes them."""
+    problem = _problems(library, 1, 21)[0]
+    robot = problem.robot
+    rng = np.random.default_rng(2)
+    checker = EdgeChecker(problem)
+    for _ in range(30):
+        a, b = rng.uniform(robot.lower, robot.upper, size=(2, robot.nq))
+        before = checker.evaluations
+        ok = checker.screen_ok(a, b)
+        spent = checker.evaluations - before
+        plain = _plain_screen(problem, a, b)
+        assert (ok, spent) == plain
+
+
+def _plain_screen(problem: Problem, a: np.ndarray, b: np.ndarray) -> tuple[bool, int]:
+    """The screen as first written: states, then every SCREEN-th sample one by one."""
+    from synth.physics.path import cubic_blend
+    from synth.planning.edges import EDGE_STEP, SCREEN
+
+    robot, model, load = problem.robot, problem.collisions, problem.loads[0]
+    spent = 0
+    for q in (a, b):
+        spent += 1
+        if not robot.within_limits(q) or model.first_contact(q) is not None:
+            return False, spent
+        if not holds_payload(robot, load, q):
+            return False, spent
+    steps = max(2, int(np.ceil(float(np.abs(b - a).max()) / EDGE_STEP)))
+    m = max(2, steps // SCREEN)
+    s = cubic_blend(np.arange(1, m) / m)[:, None]
+    for q in a * (1.0 - s) + b * s:
+        spent += 1
+        if model.first_contact(q) is not None:
+            return False, spent
+    return all(holds_payload(robot, load, q) for q in a * (1.0 - s) + b * s), spent
