@@ -114,3 +114,17 @@ def _plain_screen(problem: Problem, a: np.ndarray, b: np.ndarray) -> tuple[bool,
         if model.first_contact(q) is not None:
             return False, spent
     return all(holds_payload(robot, load, q) for q in a * (1.0 - s) + b * s), spent
+
+
+def test_a_planner_state_keys_as_its_configuration():
+    from synth.planning.ompl import _key, _values, load_ompl
+
+    base, _, _ = load_ompl()
+    space = base.RealVectorStateSpace(5)
+    state = space.allocState()
+    rng = np.random.default_rng(4)
+    for q in [rng.normal(size=5), np.array([0.0, -0.0, 1e-300, -np.pi, 7.5])]:
+        for i, v in enumerate(q):
+            state[i] = float(v)
+        assert _key(5)(state) == _values(state, 5).tobytes() == q.tobytes()
+        assert np.array_equal(np.frombuffer(_key(5)(state)), q)

@@ -123,6 +123,25 @@ class EdgeChecker:
             known = self._states[key] = self._valid(q)
         return known
 
+    def state_ok_at(self, key: bytes) -> bool:
+        """:meth:`state_ok` of the configuration whose float64 bytes are ``key`` (as
+        ``q.tobytes()``; a planner's state read once into bytes, the array built only when
+        the cache does not know it)."""
+        known = self._states.get(key)
+        if known is None:
+            return self.state_ok(np.frombuffer(key).copy())
+        return known
+
+    def screen_ok_at(self, a: bytes, b: bytes) -> bool:
+        """:meth:`screen_ok` of the configurations whose float64 bytes are ``a`` and ``b``."""
+        key = a + b
+        known = self._edges.get(key)
+        if known is None:
+            known = self._screens.get(key)
+        if known is None:
+            return self.screen_ok(np.frombuffer(a).copy(), np.frombuffer(b).copy())
+        return known
+
     def _valid(self, q: np.ndarray) -> bool:
         if (q < self._lower).any() or (q > self._upper).any():  # as Robot.within_limits
             return False

@@ -20,6 +20,8 @@ the goal set is sampled in a fixed order and the shortcutting is deterministic.
 from __future__ import annotations
 
 import importlib
+import struct
+from collections.abc import Callable
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any, Literal
@@ -81,6 +83,16 @@ class JointPlan:
 
 def _values(state: Any, n: int) -> np.ndarray:
     return np.array([state[i] for i in range(n)], dtype=float)
+
+
+def _key(n: int) -> Callable[[Any], bytes]:
+    """A state's values as the float64 bytes of its configuration (``q.tobytes()``)."""
+    fmt, r = f"={n}d", range(n)
+
+    def key(state: Any) -> bytes:
+        return struct.pack(fmt, *map(state.__getitem__, r))
+
+    return key
 
 
 def _set(state: Any, q: np.ndarray) -> Any:
@@ -180,11 +192,12 @@ def _solve(
     space.setBounds(bounds)
     setup = og.SimpleSetup(space)
     si = setup.getSpaceInformation()
-    setup.setStateValidityChecker(lambda s: checker.state_ok(_values(s, n)))
+    key = _key(n)
+    setup.setStateValidityChecker(lambda s: checker.state_ok_at(key(s)))
 
     class Motions(ob.MotionValidator):  # type: ignore[name-defined]
         def checkMotion(self, s1: Any, s2: Any) -> bool:
-            return checker.screen_ok(_values(s1, n), _values(s2, n))
+            return checker.screen_ok_at(key(s1), key(s2))
 
     class GoalSet(ob.GoalSampleableRegion):  # type: ignore[name-defined]
         """The goal configurations, sampled in turn; satisfied on (numerically) one of them."""
@@ -192,6 +205,7 @@ def _solve(
         def __init__(self, si: Any, configurations: np.ndarray):
             super().__init__(si)
             self.configurations = configurations
+            self.exact = {q.tobytes() for q in configurations}
             self.next = 0
             self.setThreshold(1e-9)
 
@@ -203,6 +217,8 @@ def _solve(
             return len(self.configurations)
 
         def distanceGoal(self, state: Any) -> float:
+            if key(state) in self.exact:  # one of them (the norm below would be 0.0)
+                return 0.0
             q = _values(state, n)
             return float(np.min(np.linalg.norm(self.configurations - q, axis=1)))
 
