@@ -39,6 +39,10 @@ def test_payload_test_is_holds_payload(library):
             for q in Q:
                 assert test(q) == holds_payload(robot, load, q)
                 checked[test(q)] += 1
+            for k in range(0, 40, 5):
+                assert test.all(Q[k : k + 5]) == all(
+                    holds_payload(robot, load, q) for q in Q[k : k + 5]
+                )
             robot.effort = np.abs(holding_torques(robot, load, Q[1])) / (1.0 + 3e-9)
             test = PayloadTest(robot, load)
             assert not test(Q[1]) and not holds_payload(robot, load, Q[1])
@@ -128,3 +132,29 @@ def test_a_planner_state_keys_as_its_configuration():
             state[i] = float(v)
         assert _key(5)(state) == _values(state, 5).tobytes() == q.tobytes()
         assert np.array_equal(np.frombuffer(_key(5)(state)), q)
+
+
+def test_merge_keeps_what_the_pairwise_test_keeps():
+    from synth.planning.goals import _merge
+
+    rng = np.random.default_rng(9)
+    for _ in range(20):
+        first = list(rng.integers(0, 4, size=(int(rng.integers(0, 6)), 3)) * 1e-3)
+        more = list(rng.integers(0, 4, size=(int(rng.integers(0, 30)), 3)) * 1e-3)
+        plain = list(first)
+        for q in more:  # as first written: each against every one kept so far
+            if all(np.abs(k - q).max() > 1e-3 + 1e-12 for k in plain):
+                plain.append(q)
+        merged = _merge(first, more, 1e-3 + 1e-12)
+        assert len(merged) == len(plain) and all(m is p for m, p in zip(merged, plain, strict=True))
+
+
+def test_the_smallest_norm_is_the_root_of_the_smallest_sum_of_squares():
+    rng = np.random.default_rng(6)
+    for _ in range(200):
+        C = rng.normal(size=(int(rng.integers(1, 40)), 6)) * rng.uniform(1e-3, 10)
+        q = rng.normal(size=6)
+        d = C - q
+        assert float(np.min(np.linalg.norm(d, axis=1))) == float(
+            np.sqrt(np.add.reduce(d * d, axis=1).min())
+        )

@@ -15,6 +15,7 @@ the machine is.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections import Counter
@@ -71,6 +72,18 @@ class PayloadTest:
         tau = J[:3].T @ self._force
         if self._twist:
             tau = tau + J[3:].T @ self._moment
+        return bool((np.abs(tau) <= self._limit).all())
+
+    def all(self, Q: np.ndarray) -> bool:
+        """The test at every configuration of Q (m, nq), the torques compared at once."""
+        if self._own:
+            return all(holds_payload(self.robot, self.load, q) for q in Q)
+        model, data, frame, f, n = self._model, self._data, self._frame, self._force, self._moment
+        world = pin.LOCAL_WORLD_ALIGNED
+        jacobians = [pin.computeFrameJacobian(model, data, q, frame, world) for q in Q]
+        tau = np.array([J[:3].T @ f for J in jacobians]).reshape(len(Q), -1)
+        if self._twist:
+            tau = tau + np.array([J[3:].T @ n for J in jacobians]).reshape(len(Q), -1)
         return bool((np.abs(tau) <= self._limit).all())
 
 
@@ -211,8 +224,8 @@ class EdgeChecker:
                 return False
         steps = max(2, math.ceil(float(np.abs(b - a).max(initial=0.0)) / EDGE_STEP))
         m = max(2, steps // SCREEN)
-        s = cubic_blend(np.arange(1, m) / m)[:, None]
-        Q = a * (1.0 - s) + b * s  # JointPath.cubic(a, b).at(t), its interior samples
+        rest, s = _blends(m)
+        Q = a * rest + b * s  # JointPath.cubic(a, b).at(t), its interior samples
         clearances = self.collisions.clearances
         for q in Q:
             self.evaluations += 1
@@ -220,11 +233,9 @@ class EdgeChecker:
             if d_world <= 0.0 or d_own <= 0.0:
                 self._count_contact(*((i_world, d_world) if d_world <= d_own else (i_own, d_own)))
                 return False
-        holds = self.holds
-        for q in Q:  # after the collisions: most rejected edges collide
-            if not holds(q):
-                self.edge_failures["overloaded"] += 1
-                return False
+        if not self.holds.all(Q):  # after the collisions: most rejected edges collide
+            self.edge_failures["overloaded"] += 1
+            return False
         return True
 
     def _count_contact(self, pair: int, clearance: float) -> None:
@@ -263,6 +274,14 @@ class EdgeChecker:
         if not ok:
             self.edge_failures[failure_kind(reason)] += 1
         return ok
+
+
+@functools.cache
+def _blends(m: int) -> tuple[np.ndarray, np.ndarray]:
+    """(1 - s, s) (m - 1, 1) at the interior samples t = k / m, k = 1 .. m - 1, of a cubic
+    segment (``cubic_blend``), for the screen's m (kept: the same few m recur)."""
+    s = cubic_blend(np.arange(1, m) / m)[:, None]
+    return 1.0 - s, s
 
 
 def failure_kind(reason: str) -> str:

@@ -280,8 +280,14 @@ def _merge(
     """first, then those of ``more`` that differ from every one kept by more than
     ``separation`` in some joint [rad | m] (as the solution search's distinctness)."""
     out = list(first)
+    if not more:
+        return out
+    kept = np.empty((len(out) + len(more), len(more[0])))  # the rows of out, as it grows
+    if out:
+        kept[: len(out)] = out
     for q in more:
-        kept = np.array(out).reshape(len(out), len(q))
-        if not len(out) or np.abs(kept - q).max(axis=1).min() > separation:
+        n = len(out)
+        if not n or np.abs(kept[:n] - q).max(axis=1).min() > separation:
+            kept[n] = q
             out.append(q)
     return out

@@ -217,10 +217,14 @@ def _solve(
             return len(self.configurations)
 
         def distanceGoal(self, state: Any) -> float:
-            if key(state) in self.exact:  # one of them (the norm below would be 0.0)
+            """The Euclidean distance to the nearest configuration of the set: 0 for one of
+            them, else the square root of the smallest sum of squares (the value of
+            ``min(norm(C - q, axis=1))``, which takes the square root of each sum)."""
+            q = key(state)
+            if q in self.exact:
                 return 0.0
-            q = _values(state, n)
-            return float(np.min(np.linalg.norm(self.configurations - q, axis=1)))
+            d = self.configurations - np.frombuffer(q)
+            return float(np.sqrt(np.add.reduce(d * d, axis=1).min()))
 
     motions = Motions(si)
     si.setMotionValidator(motions)
