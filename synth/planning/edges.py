@@ -124,8 +124,9 @@ class EdgeChecker:
         self._states: dict[bytes, bool] = {}
         self._why: dict[bytes, tuple[int, float] | None] = {}  # an invalid state's contact
         self._kinds: dict[int, str] = {}  # a pair's failure kind
-        self._lower = robot.lower - 1e-9
-        self._upper = robot.upper + 1e-9
+        # as Robot.within_limits, as Python floats (comparing 6 floats costs less than numpy)
+        lower, upper = (robot.lower - 1e-9).tolist(), (robot.upper + 1e-9).tolist()
+        self._limits = tuple(zip(lower, upper, strict=True))
 
     def state_ok(self, q: np.ndarray) -> bool:
         """Within limits, collision-free and holding the payload (one evaluation; cached)."""
@@ -156,8 +157,9 @@ class EdgeChecker:
         return known
 
     def _valid(self, q: np.ndarray) -> bool:
-        if (q < self._lower).any() or (q > self._upper).any():  # as Robot.within_limits
-            return False
+        for v, (low, high) in zip(q.tolist(), self._limits, strict=True):
+            if v < low or v > high:  # as Robot.within_limits
+                return False
         d_world, i_world, d_own, i_own = self.collisions.clearances(q)
         if d_world <= 0.0 or d_own <= 0.0:  # the closest pair, as CollisionModel.first_contact
             self._why[q.tobytes()] = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
