@@ -86,9 +86,10 @@ def test_the_path_runs_through_every_goal_with_a_break_at_each(library):
         assert np.linalg.norm(robot.tcp_position(q) - np.array(w.position)) <= 1e-4
 
 
-def test_obstacles_reason_names_the_segment(library):
-    """A ball around the third goal's approach: the first segment is planned, the second
-    fails, and the reason says which segment."""
+def test_obstacles_reason_names_the_segment_and_another_end_gets_past(library):
+    """A ball on the second segment's way: without re-plans (``backtrack = 0``) the first
+    segment is planned, the second fails, and the reason says which segment; with them the
+    first segment is planned again to another end, from which the second gets past the ball."""
     arm = Candidate(Enumeration(library).parse(ARM))
     task = _three(FAR)
     first = _through([KinematicsStage(), StaticStage(), PathStage()], arm, task)
@@ -110,13 +111,21 @@ def test_obstacles_reason_names_the_segment(library):
     blocked = replace(
         task,
         obstacles=(Sphere(tuple(middle), 0.08, "post"),),
-        planner=replace(task.planner, method="proposed"),
+        planner=replace(task.planner, method="proposed", backtrack=0),
     )
-    verdict = _through(
-        [KinematicsStage(), StaticStage(), PathStage(), ObstaclesStage("proposed")], arm, blocked
-    )
+    stages = [KinematicsStage(), StaticStage(), PathStage(), ObstaclesStage("proposed")]
+    verdict = _through(stages, arm, blocked)
     assert not verdict.passed
     assert verdict.reason.startswith("obstacles: segment 2 (goal 2 -> goal 3): "), verdict.reason
+    retried = replace(blocked, planner=replace(blocked.planner, backtrack=2))
+    passed = _through(stages, arm, retried)
+    assert passed.passed, passed.reason
+    entry = passed.candidate.data["obstacles"]
+    segments = [s["segment"] for s in entry["steps"]]
+    assert len(segments) in (4, 6) and segments == [1, 2] * (len(segments) // 2)
+    middle_q = passed.candidate.path.waypoints[entry["goal_waypoints"][1]]
+    assert not np.allclose(middle_q, q[1])  # segment 2 starts from another end
+    assert np.linalg.norm(robot.tcp_position(middle_q) - np.array(task.via[0].position)) <= 1e-4
 
 
 def test_a_pick_place_survivor_passes_the_recheck_at_every_goal_and_segment(library):
@@ -168,3 +177,72 @@ def test_the_older_form_and_its_goals_rewrite_give_the_same_verdicts(library):
         assert (a.passed, a.reason) == (b.passed, b.reason)
         if a.passed:
             assert np.array_equal(a.candidate.path.waypoints, b.candidate.path.waypoints)
+
+
+class _BlockedFrom(ObstaclesStage):
+    """The stage with segment 2 refused from the first end that segment 1 reached (as if an
+    obstacle closed every way on from there), to exercise the re-plan of segment 1."""
+
+    def __init__(self) -> None:
+        super().__init__("proposed")
+        self.first_end: np.ndarray | None = None
+        self.starts: list[np.ndarray] = []
+
+    def _plan(self, candidate, problem, leg, sets=None):
+        if leg.segment == 1:
+            start = candidate.q_start[0]
+            self.starts.append(start)
+            if self.first_end is None:
+                self.first_end = start
+            if np.array_equal(start, self.first_end):
+                return None, [
+                    {"planner": "proposed", "ok": False, "reason": "blocked", "segment": 2}
+                ]
+        return super()._plan(candidate, problem, leg, sets)
+
+
+def test_a_segment_that_fails_from_one_end_is_planned_from_another(library):
+    arm = Candidate(Enumeration(library).parse(ARM))
+    free = replace(Task.default().planner, method="proposed")
+    task = _three(FAR, planner=free, obstacles=())
+    before = _through([KinematicsStage(), StaticStage(), PathStage()], arm, task)
+    assert before.passed and len(before.candidate.solutions[1]) >= 2
+    stage = _BlockedFrom()
+    (verdict,) = stage.evaluate([before.candidate], task, Context())
+    assert verdict.passed, verdict.reason
+    assert len(stage.starts) == 2 and not np.array_equal(stage.starts[0], stage.starts[1])
+    stops = verdict.candidate.data["obstacles"]["goal_waypoints"]
+    middle = verdict.candidate.path.waypoints[stops[1]]
+    assert np.array_equal(middle, stage.starts[1])  # the path goes on from the second end
+    segments = [s.get("segment") for s in verdict.candidate.data["obstacles"]["steps"]]
+    assert segments == [1, 2, 1, 2]
+
+    no_retry = replace(task, planner=replace(task.planner, backtrack=0))
+    stage = _BlockedFrom()
+    (rejected,) = stage.evaluate([before.candidate], no_retry, Context())
+    assert not rejected.passed and len(stage.starts) == 1
+    assert rejected.reason.startswith("obstacles: segment 2 (goal 2 -> goal 3): blocked")
+
+
+def test_a_sequence_blocked_from_every_end_says_how_many_were_tried(library):
+    arm = Candidate(Enumeration(library).parse(ARM))
+    free = replace(Task.default().planner, method="proposed")
+    task = _three(FAR, planner=free, obstacles=())
+    before = _through([KinematicsStage(), StaticStage(), PathStage()], arm, task)
+
+    class Everywhere(_BlockedFrom):
+        def _plan(self, candidate, problem, leg, sets=None):
+            if leg.segment == 1:
+                self.starts.append(candidate.q_start[0])
+                return None, [
+                    {"planner": "proposed", "ok": False, "reason": "blocked", "segment": 2}
+                ]
+            return ObstaclesStage._plan(self, candidate, problem, leg, sets)
+
+    stage = Everywhere()
+    (rejected,) = stage.evaluate([before.candidate], task, Context())
+    assert not rejected.passed
+    tried = len(stage.starts)
+    assert tried == 1 + task.planner.backtrack  # distinct ends, one plan of segment 2 each
+    assert len({s.tobytes() for s in stage.starts}) == tried
+    assert f"(from {tried} ends of segment 1)" in rejected.reason, rejected.reason

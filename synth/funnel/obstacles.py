@@ -111,11 +111,18 @@ class Leg:
         sequence: The task has more than one segment (its planners' seeds and sets differ).
         own_holds: The cubic path of the candidate's own pair (``candidate.path``'s ends) is
             known to hold the torques (the path stage checked it).
+        avoid: End configurations the plan must not finish at (ends of earlier plans of this
+            segment from which the next segment failed).
     """
 
     segment: int = 0
     sequence: bool = False
     own_holds: bool = True
+    avoid: tuple[np.ndarray, ...] = ()
+
+    def allowed(self, ends: Sequence[np.ndarray]) -> tuple[np.ndarray, ...]:
+        """The configurations of ``ends`` not among :attr:`avoid`."""
+        return tuple(q for q in ends if not any(np.array_equal(q, a) for a in self.avoid))
 
     def tag(self, name: str) -> str:
         """A generator's name: the composition's for the first segment, with the segment's
@@ -214,12 +221,17 @@ class ObstaclesStage(PerCandidateStage):
         return self._failed(candidate, problem, self._reason(steps), steps)
 
     def _plan(
-        self, candidate: Candidate, problem: Problem, leg: Leg
+        self,
+        candidate: Candidate,
+        problem: Problem,
+        leg: Leg,
+        sets: list[ConfigurationSet] | None = None,
     ) -> tuple[PlanResult | None, list[dict[str, Any]]]:
         """The stage's planners in turn on one segment: the first solution (re-checked
-        finely under the segment's load) and every planner's step."""
+        finely under the segment's load) and every planner's step. ``sets`` keeps the
+        sampling planners' start and goal sets between plans of the same segment and start."""
         steps: list[dict[str, Any]] = []
-        sets: list[ConfigurationSet] = []
+        sets = [] if sets is None else sets
         for planner in self.order(problem.task):
             started = time.perf_counter()
             if planner in LABELS:
@@ -256,40 +268,70 @@ class ObstaclesStage(PerCandidateStage):
     def _sequence(self, candidate: Candidate, problem: Problem) -> Verdict:
         """Segment by segment through the goals: each from where the last one ended (the path
         stage's solution at the first goal, or any kept one), to a kept or searched solution of
-        its goal, under its load; one path with a break at every goal."""
-        assert candidate.path is not None
-        chosen = list(candidate.path.waypoints)  # the path stage's solution per goal
-        pieces: list[np.ndarray] = []
+        its goal, under its load; one path with a break at every goal. Where a segment fails
+        from where the one before ended, that one is planned again to another end
+        (``planner.backtrack``)."""
         steps: list[dict[str, Any]] = []
-        solvers: list[str] = []
-        current: np.ndarray | None = None
-        for k in range(problem.segments):
-            first = chosen[k] if current is None else current
-            sub = Candidate(
-                candidate.composition,
-                q_start=candidate.solutions[0] if current is None else (current,),
-                q_goal=candidate.solutions[k + 1],
-                path=JointPath.cubic(first, chosen[k + 1]),
-            )
-            own = current is None or np.array_equal(current, chosen[k])
-            result, found = self._plan(sub, problem, Leg(k, True, bool(own)))
+        retries = [problem.planner.backtrack * (problem.segments - 1)]
+        plans = self._segments(candidate, problem, 0, None, steps, retries)
+        if isinstance(plans, str):
+            return self._failed(candidate, problem, plans, steps)
+        paths = [result.path.waypoints for result, _ in plans if result.path is not None]
+        pieces = [paths[0], *(waypoints[1:] for waypoints in paths[1:])]
+        stops = np.cumsum([0] + [len(p) for p in pieces]) - np.array([0] + [1] * len(pieces))
+        summary = PlanResult(True, "", JointPath(np.vstack(pieces)))
+        passed = self._passed(candidate, problem, summary, steps)
+        entry = passed.candidate.data[self.name]
+        entry["solved_by"] = "+".join(dict.fromkeys(solver for _, solver in plans))
+        entry["goal_waypoints"] = [int(i) for i in stops]
+        return passed
+
+    def _segments(
+        self,
+        candidate: Candidate,
+        problem: Problem,
+        k: int,
+        current: np.ndarray | None,
+        steps: list[dict[str, Any]],
+        retries: list[int],
+    ) -> list[tuple[PlanResult, str]] | str:
+        """Segments k, k + 1, ... from ``current`` (None: from the path stage's choice at the
+        first goal): each segment's result and planner, or why they fail. Every step is
+        appended to ``steps``; ``retries`` holds the re-plans left for the whole sequence."""
+        assert candidate.path is not None
+        chosen = candidate.path.waypoints  # the path stage's solution per goal
+        sub = Candidate(
+            candidate.composition,
+            q_start=candidate.solutions[0] if current is None else (current,),
+            q_goal=candidate.solutions[k + 1],
+            path=JointPath.cubic(chosen[k] if current is None else current, chosen[k + 1]),
+        )
+        own = current is None or bool(np.array_equal(current, chosen[k]))
+        sets: list[ConfigurationSet] = []
+        avoid: list[np.ndarray] = []
+        later = ""  # why the next segments failed from this one's last end
+        while True:
+            result, found = self._plan(sub, problem, Leg(k, True, own, tuple(avoid)), sets)
             steps.extend(found)
             if result is None:
                 reason = self._reason(found, problem.segment_label(k))
-                return self._failed(candidate, problem, reason, steps)
+                if not avoid:
+                    return reason
+                return f"{later} (and from {len(avoid)} end(s) of segment {k + 1}; {reason})"
             assert result.path is not None
-            pieces.append(result.path.waypoints if not pieces else result.path.waypoints[1:])
-            solvers.append(found[-1]["planner"])
-            current = result.path.waypoints[-1]
-        waypoints = np.vstack(pieces)
-        stops = np.cumsum([0] + [len(p) for p in pieces]) - np.array([0] + [1] * len(pieces))
-        path = JointPath(waypoints)
-        summary = PlanResult(True, "", path)
-        passed = self._passed(candidate, problem, summary, steps)
-        entry = passed.candidate.data[self.name]
-        entry["solved_by"] = "+".join(dict.fromkeys(solvers))
-        entry["goal_waypoints"] = [int(i) for i in stops]
-        return passed
+            plan = (result, found[-1]["planner"])
+            if k == problem.segments - 1:
+                return [plan]
+            end = result.path.waypoints[-1]
+            rest = self._segments(candidate, problem, k + 1, end, steps, retries)
+            if not isinstance(rest, str):
+                return [plan, *rest]
+            later = rest
+            if retries[0] <= 0 or len(avoid) >= problem.planner.backtrack:
+                ends = len(avoid) + 1
+                return later if ends == 1 else f"{later} (from {ends} ends of segment {k + 1})"
+            retries[0] -= 1
+            avoid.append(end)
 
     def _passed(
         self,
@@ -314,6 +356,10 @@ class ObstaclesStage(PerCandidateStage):
         self, planner: str, candidate: Candidate, problem: Problem, leg: Leg
     ) -> tuple[PlanResult, dict[str, Any]]:
         """The avoidance planner or TS-RRT from the pair of kept solutions (as the paper)."""
+        if leg.avoid:
+            candidate = candidate.but(q_goal=leg.allowed(candidate.q_goal))
+            if not candidate.q_goal:
+                return PlanResult(False, "no kept goal configuration left to end at", None), {}
         ends = start_pair(candidate, problem, leg)
         if isinstance(ends, str):
             return PlanResult(False, ends, None), {}
@@ -376,10 +422,15 @@ class ObstaclesStage(PerCandidateStage):
                 return PlanResult(
                     False, f"every {s.label} configuration fails: {s.describe()}", None
                 ), found
+        ends = leg.allowed(goals.valid)
+        if not ends:
+            found["evaluations"] = checker.evaluations
+            reason = f"every valid {goals.label} configuration is an end tried already"
+            return PlanResult(False, reason, None), found
         plan = plan_between(
             checker,
             list(starts.valid),
-            list(goals.valid),
+            list(ends),
             planner=planner,  # type: ignore[arg-type]
             budget=problem.planner.budget,
             seed=_seed(problem, leg.tag(candidate.name), planner),
@@ -393,7 +444,7 @@ class ObstaclesStage(PerCandidateStage):
             edges = ", ".join(f"{k} {n}" for k, n in checker.edge_failures.most_common(3))
             reason = (
                 f"{LABELS[planner]} found no path within {problem.planner.budget} evaluations "
-                f"from {len(starts.valid)} start to {len(goals.valid)} goal configurations "
+                f"from {len(starts.valid)} start to {len(ends)} goal configurations "
                 f"({starts.describe()}; {goals.describe()}"
                 + (f"; rejected edges: {edges}" if edges else "")
                 + ")"

@@ -103,6 +103,7 @@ TASK_BOUNDS: dict[str, Bound] = {
     "planner.check_factor": Bound(1, 100),
     "planner.budget": Bound(1, 1_000_000),
     "planner.goal_samples": Bound(0, 1024),
+    "planner.backtrack": Bound(0, 16),
 }
 """The bound of every number of a task file, by field (list indices as ``[]``)."""
 

@@ -88,6 +88,9 @@ class PlannerSettings:
         rrt_max_samples: TS-RRT sample budget (samples whose IK or edge fails add no node).
         rrt_goal_bias: Probability of sampling the goal in TS-RRT.
         check_factor: The fine re-check uses dt / check_factor.
+        backtrack: Goal sequences: when a segment fails from where the one before ended, that
+            one is planned again to another end, up to ``backtrack`` times per segment that
+            fails (and ``backtrack * (segments - 1)`` re-plans in all).
     """
 
     method: Planner = "both"
@@ -101,6 +104,7 @@ class PlannerSettings:
     rrt_max_samples: int = 2000
     rrt_goal_bias: float = 0.1
     check_factor: int = 10
+    backtrack: int = 2
 
 
 @dataclass(frozen=True)
@@ -673,6 +677,7 @@ class _Parser:
                 "rrt_max_samples",
                 "rrt_goal_bias",
                 "check_factor",
+                "backtrack",
             },
         )
         pd = PlannerSettings()
@@ -725,6 +730,7 @@ class _Parser:
             check_factor=self.integer(
                 pl.get("check_factor", pd.check_factor), "planner.check_factor", 1
             ),
+            backtrack=self.integer(pl.get("backtrack", pd.backtrack), "planner.backtrack", 0),
         )
         return Task(
             name=name,
