@@ -30,23 +30,24 @@ def test_payload_test_is_holds_payload(library):
     ]
     checked = {True: 0, False: 0}
     for problem in _problems(library, 12, 5):
-        robot = problem.robot
-        Q = rng.uniform(robot.lower, robot.upper, size=(40, robot.nq))
+        composition = problem.robot.composition
+        Q = rng.uniform(problem.robot.lower, problem.robot.upper, size=(40, problem.robot.nq))
         for load in loads:
             # limits at some configurations' own torques: the test's boundary is exercised
-            robot.effort = np.abs(holding_torques(robot, load, Q[0])) * (1.0 + 1e-9)
-            test = PayloadTest(robot, load)
-            for q in Q:
-                assert test(q) == holds_payload(robot, load, q)
-                checked[test(q)] += 1
-            for k in range(0, 40, 5):
-                assert test.all(Q[k : k + 5]) == all(
-                    holds_payload(robot, load, q) for q in Q[k : k + 5]
-                )
-            robot.effort = np.abs(holding_torques(robot, load, Q[1])) / (1.0 + 3e-9)
-            test = PayloadTest(robot, load)
-            assert not test(Q[1]) and not holds_payload(robot, load, Q[1])
-            assert all(test(q) == holds_payload(robot, load, q) for q in Q)
+            tau = [np.abs(holding_torques(problem.robot, load, q)) for q in Q[:2]]
+            for effort, at in ((tau[0] * (1.0 + 1e-9), None), (tau[1] / (1.0 + 3e-9), 1)):
+                robot = Robot.from_composition(composition)  # a new robot: no cached limits
+                robot.effort = effort
+                test = PayloadTest(robot, load)
+                for q in Q:
+                    assert test(q) == holds_payload(robot, load, q)
+                    checked[test(q)] += 1
+                for k in range(0, 40, 5):
+                    assert test.all(Q[k : k + 5]) == all(
+                        holds_payload(robot, load, q) for q in Q[k : k + 5]
+                    )
+                if at is not None:
+                    assert not test(Q[at]) and not holds_payload(robot, load, Q[at])
     assert checked[True] > 50 and checked[False] > 50
 
 
@@ -158,3 +159,19 @@ def test_the_smallest_norm_is_the_root_of_the_smallest_sum_of_squares():
         assert float(np.min(np.linalg.norm(d, axis=1))) == float(
             np.sqrt(np.add.reduce(d * d, axis=1).min())
         )
+
+
+def test_failure_kind_is_the_failure_s_kind(library):
+    rng = np.random.default_rng(12)
+    kinds = set()
+    for problem in _problems(library, 8, 30):
+        robot = problem.robot
+        checker = EdgeChecker(problem)
+        Q = rng.uniform(robot.lower, robot.upper, size=(120, robot.nq))
+        Q[:5] += 0.1 + robot.upper - robot.lower  # outside the limits
+        for q in Q:
+            if not checker.state_ok(q):
+                kind = checker.failure_kind(q)
+                assert kind == checker.failure(q)[0] == checker.failure_kind(q)
+                kinds.add(kind)
+    assert {"overloaded", "outside the joint limits"} < kinds and any(" hits " in k for k in kinds)

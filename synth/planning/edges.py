@@ -21,7 +21,6 @@ import re
 from collections import Counter
 
 import numpy as np
-import pinocchio as pin
 
 from synth.physics.collision import Contact
 from synth.physics.path import JointPath, cubic_blend
@@ -45,45 +44,28 @@ DEPTH_SCALE = 0.05
 
 
 class PayloadTest:
-    """:func:`~synth.physics.torques.holds_payload` of one robot and load, with the wrench and
-    the limits taken once (most of that call's cost is argument handling).
+    """:func:`~synth.physics.torques.holds_payload` of one robot and load, with the limits
+    taken once, for one configuration or several at once.
 
-    The torques' magnitudes are those of :meth:`~synth.physics.robot.Robot.static_torques`
-    bit for bit: the same Pinocchio Jacobian and the same products, ``|J_v^T f + J_w^T n|``;
-    without a moment its term is left out (adding the zeros it gives changes no magnitude).
-    A load with the modules' weight goes to ``holds_payload`` itself."""
+    The torques are :func:`~synth.physics.torques.holding_torques`' own (and, for several,
+    :meth:`~synth.physics.robot.Robot.static_torques_many`'s, equal to them bit for bit), so
+    the answers are ``holds_payload``'s whatever computes the torques."""
 
     def __init__(self, robot: Robot, load: Load):
         self.robot, self.load = robot, load
-        self._force = np.asarray(load.force, dtype=float)
-        self._moment = np.asarray(load.moment, dtype=float)
         self._limit = robot.effort * (1.0 + LIMIT_RTOL)
-        self._model, self._data, self._frame = robot.model, robot.data, robot.tcp_frame
-        self._own = load.gravity is not None
-        self._twist = bool(np.any(self._moment != 0.0))
+        self._limits = self._limit.tolist()
 
     def __call__(self, q: np.ndarray) -> bool:
-        """|tau_i| <= tau_max_i for every joint at q (nq,)."""
-        if self._own:
-            return holds_payload(self.robot, self.load, q)
-        J = pin.computeFrameJacobian(
-            self._model, self._data, q, self._frame, pin.LOCAL_WORLD_ALIGNED
-        )
-        tau = J[:3].T @ self._force
-        if self._twist:
-            tau = tau + J[3:].T @ self._moment
-        return bool((np.abs(tau) <= self._limit).all())
+        """|tau_i| <= tau_max_i for every joint at q (nq,), compared as Python floats
+        (quicker than numpy for a few joints)."""
+        tau = holding_torques(self.robot, self.load, q).tolist()
+        return all(abs(t) <= limit for t, limit in zip(tau, self._limits, strict=True))
 
     def all(self, Q: np.ndarray) -> bool:
         """The test at every configuration of Q (m, nq), the torques compared at once."""
-        if self._own:
-            return all(holds_payload(self.robot, self.load, q) for q in Q)
-        model, data, frame, f, n = self._model, self._data, self._frame, self._force, self._moment
-        world = pin.LOCAL_WORLD_ALIGNED
-        jacobians = [pin.computeFrameJacobian(model, data, q, frame, world) for q in Q]
-        tau = np.array([J[:3].T @ f for J in jacobians]).reshape(len(Q), -1)
-        if self._twist:
-            tau = tau + np.array([J[3:].T @ n for J in jacobians]).reshape(len(Q), -1)
+        load = self.load
+        tau = self.robot.static_torques_many(Q, load.force, load.moment, gravity=load.gravity)
         return bool((np.abs(tau) <= self._limit).all())
 
 
@@ -187,6 +169,18 @@ class EdgeChecker:
         if kind is None:
             kind = self._kinds[pair] = failure_kind(why)
         return kind, why
+
+    def failure_kind(self, q: np.ndarray) -> str:
+        """The kind of :meth:`failure` alone (the reason's text is not built where the kind
+        is known without it: an overloaded state's, a pair's seen before)."""
+        key = q.tobytes()
+        if key in self._why:
+            contact = self._why[key]
+            if contact is None:
+                return "overloaded"  # failure_kind of describe_excess's 'joint j needs ...'
+            if contact[0] in self._kinds:
+                return self._kinds[contact[0]]
+        return self.failure(q)[0]
 
     def violation(self, q: np.ndarray) -> float:
         """How far q is from valid (0 when :meth:`state_ok` accepted it): its collision's

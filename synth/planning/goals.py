@@ -153,9 +153,11 @@ def configuration_set(
     failures: Counter[str] = Counter()
     example = ""
     for q in rejected:
-        kind, why = checker.failure(q)
+        if example:
+            failures[checker.failure_kind(q)] += 1
+            continue
+        kind, example = checker.failure(q)
         failures[kind] += 1
-        example = example or why
     return ConfigurationSet(
         goal.label if label is None else label,
         spread(accepted, POOL * want),
