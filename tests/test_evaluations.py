@@ -125,14 +125,15 @@ def test_a_planner_state_keys_as_its_configuration():
     from synth.planning.ompl import _key, _values, load_ompl
 
     base, _, _ = load_ompl()
-    space = base.RealVectorStateSpace(5)
-    state = space.allocState()
     rng = np.random.default_rng(4)
-    for q in [rng.normal(size=5), np.array([0.0, -0.0, 1e-300, -np.pi, 7.5])]:
-        for i, v in enumerate(q):
-            state[i] = float(v)
-        assert _key(5)(state) == _values(state, 5).tobytes() == q.tobytes()
-        assert np.array_equal(np.frombuffer(_key(5)(state)), q)
+    for n in (1, 2, 5):
+        state = base.RealVectorStateSpace(n).allocState()
+        special = np.array([0.0, -0.0, 1e-300, -np.pi, 7.5])[:n]
+        for q in [rng.normal(size=n), special]:
+            for i, v in enumerate(q):
+                state[i] = float(v)
+            assert _key(n)(state) == _values(state, n).tobytes() == q.tobytes()
+            assert np.array_equal(np.frombuffer(_key(n)(state)), q)
 
 
 def test_merge_keeps_what_the_pairwise_test_keeps():

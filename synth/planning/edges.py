@@ -135,7 +135,8 @@ class EdgeChecker:
         if known is None:
             known = self._screens.get(key)
         if known is None:
-            return self.screen_ok(np.frombuffer(a).copy(), np.frombuffer(b).copy())
+            known = self._screen(np.frombuffer(a).copy(), np.frombuffer(b).copy())
+            self._screens[key] = self._screens[b + a] = known
         return known
 
     def _valid(self, q: np.ndarray) -> bool:
@@ -218,8 +219,8 @@ class EdgeChecker:
             if not self.state_ok(q):
                 self.edge_failures[self.failure(q)[0]] += 1
                 return False
-        steps = max(2, math.ceil(float(np.abs(b - a).max(initial=0.0)) / EDGE_STEP))
-        m = max(2, steps // SCREEN)
+        longest = max(map(abs, (b - a).tolist()), default=0.0)  # np.abs(b - a).max()
+        m = max(2, max(2, math.ceil(longest / EDGE_STEP)) // SCREEN)
         rest, s = _blends(m)
         Q = a * rest + b * s  # JointPath.cubic(a, b).at(t), its interior samples
         clearances = self.collisions.clearances

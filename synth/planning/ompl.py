@@ -20,6 +20,7 @@ the goal set is sampled in a fixed order and the shortcutting is deterministic.
 from __future__ import annotations
 
 import importlib
+import operator
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -87,10 +88,12 @@ def _values(state: Any, n: int) -> np.ndarray:
 
 def _key(n: int) -> Callable[[Any], bytes]:
     """A state's values as the float64 bytes of its configuration (``q.tobytes()``)."""
-    fmt, r = f"={n}d", range(n)
+    pack, values = struct.Struct(f"={n}d").pack, operator.itemgetter(*range(n))
+    if n == 1:
+        return lambda state: pack(state[0])
 
     def key(state: Any) -> bytes:
-        return struct.pack(fmt, *map(state.__getitem__, r))
+        return pack(*values(state))
 
     return key
 
