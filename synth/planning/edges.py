@@ -217,7 +217,7 @@ class EdgeChecker:
     def _screen(self, a: np.ndarray, b: np.ndarray) -> bool:
         for q in (a, b):  # RRTConnect's start tree leaves its new state to the motion check
             if not self.state_ok(q):
-                self.edge_failures[self.failure(q)[0]] += 1
+                self.edge_failures[self.failure_kind(q)] += 1
                 return False
         longest = max(map(abs, (b - a).tolist()), default=0.0)  # np.abs(b - a).max()
         m = max(2, max(2, math.ceil(longest / EDGE_STEP)) // SCREEN)
