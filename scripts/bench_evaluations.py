@@ -2,7 +2,8 @@
 
 Times, on seeded uniform random configurations of the composition (``time.process_time``,
 the best of ``--repeat`` passes): the collision model's ``clearances``, the payload test
-(``holds_payload``, and the edge checker's own test where the version has one), a state's
+(``holds_payload``, and the edge checker's own test where the version has one; the first
+also on the configurations whose self pairs need no refinement), a state's
 validity (``EdgeChecker._valid``: limits, collisions, payload) and the screen of an edge
 (``EdgeChecker._screen`` on a new checker per pass, so no state is cached: edges from each
 configuration to one ``--edge`` rad away in a random direction, clipped to the limits).
@@ -24,6 +25,7 @@ from synth.funnel.stage import Context
 from synth.model.composition import Enumeration
 from synth.model.library import load_library
 from synth.model.task import Task
+from synth.physics.collision import REFINE
 from synth.physics.torques import holds_payload
 from synth.planning.edges import EdgeChecker
 
@@ -73,6 +75,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     for name, function in timed.items():
         seconds = best(lambda f=function: [f(q) for q in Q], args.repeat)  # type: ignore[misc]
         print(f"  {name}: {seconds / len(Q) * 1e6:.1f} us per configuration")
+    far = Q[[model.clearances(q)[2] > REFINE for q in Q]]  # no self pair refined (most states)
+    seconds = best(lambda: [model.clearances(q) for q in far], args.repeat)
+    print(
+        f"  CollisionModel.clearances, no self pair within REFINE ({len(far)} of {len(Q)}): "
+        f"{seconds / max(len(far), 1) * 1e6:.1f} us per configuration"
+    )
     counts: list[int] = []
 
     def screens() -> None:
