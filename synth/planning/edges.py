@@ -278,7 +278,9 @@ def _blends(m: int) -> tuple[np.ndarray, np.ndarray]:
     """(1 - s, s) (m - 1, 1) at the interior samples t = k / m, k = 1 .. m - 1, of a cubic
     segment (``cubic_blend``), for the screen's m (kept: the same few m recur)."""
     s = cubic_blend(np.arange(1, m) / m)[:, None]
-    return 1.0 - s, s
+    rest = 1.0 - s
+    rest.flags.writeable = s.flags.writeable = False  # shared by every call
+    return rest, s
 
 
 def failure_kind(reason: str) -> str:
