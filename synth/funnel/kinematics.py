@@ -26,9 +26,9 @@ from synth.funnel.stage import Candidate, Context, Stage, Verdict
 from synth.model.targets import IKSettings, Target
 from synth.model.task import Task
 from synth.physics.chain import ChainBatch, ChainSpec
-from synth.physics.ik import distinct, draw_seeds, seed_rng, solve_batch, verify
+from synth.physics.ik import draw_seeds, first_distinct, seed_rng, solve_batch, verify_many
 from synth.physics.problem import Goal, task_goals
-from synth.physics.robot import Robot
+from synth.physics.robot import KinematicModel
 from synth.physics.workspace import WorkspaceBounds
 
 
@@ -139,11 +139,9 @@ class KinematicsStage(Stage):
                 verdicts.append(Verdict(False, reason, c))
                 continue
             found: list[list[np.ndarray]] = []
-            problem = context.problem(c.composition, task)
+            model = KinematicModel(c.composition)
             for k, goal in enumerate(goals):
-                found.append(
-                    self._verified(problem.robot, goal.target, goal.settings, converged[k][g])
-                )
+                found.append(self._verified(model, goal.target, goal.settings, converged[k][g]))
                 if not found[k]:
                     reason = self._unverified(goal, len(converged[k][g]), S)
                     verdicts.append(Verdict(False, reason, c))
@@ -154,18 +152,16 @@ class KinematicsStage(Stage):
 
     @staticmethod
     def _verified(
-        robot: Robot, target: Target, settings: IKSettings, screened: list[np.ndarray]
+        model: KinematicModel,
+        target: Target,
+        settings: IKSettings,
+        screened: list[np.ndarray],
     ) -> list[np.ndarray]:
         """Solutions that pass Pinocchio's FK check (position, orientation, limits), distinct,
         at most max_solutions."""
-        kept: list[np.ndarray] = []
-        for q in screened:
-            ok, _ = verify(robot, target, q, settings)
-            if ok and distinct(kept, q):
-                kept.append(q)
-            if len(kept) >= settings.max_solutions:
-                break
-        return kept
+        Q = np.array(screened)
+        ok = verify_many(model, target, Q, settings)
+        return [screened[i] for i in first_distinct(Q, ok, settings.max_solutions)]
 
     @staticmethod
     def _unreachable(

@@ -20,10 +20,12 @@ def module_prefix(position: int, spec: ModuleSpec) -> str:
     return f"m{position}_{spec.name}_"
 
 
-def assemble_urdf(composition: Composition, *, shapes: bool = True) -> str:
+def assemble_urdf(composition: Composition, *, shapes: bool = True, inertial: bool = True) -> str:
     """The URDF text of a composition; loads in Pinocchio, yourdfpy and other URDF consumers.
     Without ``shapes`` the links have no visual or collision elements: the same kinematic
-    and inertial model, which Pinocchio parses in about 0.6 of the time."""
+    and inertial model, which Pinocchio parses in about 0.6 of the time. Without
+    ``inertial`` (and shapes) they have no inertial elements either: the same joints, frames
+    and limits (the same forward kinematics, bit for bit), parsed in about 0.6 of that."""
     modules = composition.modules
     parts = [URDF_HEADER, f'<robot name="{composition.name}">\n']
     previous_out = ""
@@ -34,7 +36,7 @@ def assemble_urdf(composition: Composition, *, shapes: bool = True) -> str:
                 f'<joint name="m{position - 1}_to_m{position}" type="fixed">'
                 f'<parent link="{previous_out}"/><child link="{prefix}{spec.in_link}"/></joint>\n'
             )
-        parts.append(spec.urdf(prefix, shapes=shapes))
+        parts.append(spec.urdf(prefix, shapes=shapes, inertial=inertial))
         parts.append("\n")
         previous_out = prefix + spec.out_link
     parts.append(

@@ -208,16 +208,30 @@ class ModuleSpec:
             T = T @ axis_transform(joint.type, joint.axis, value) @ segment
         return T
 
-    def urdf(self, prefix: str, *, shapes: bool = True) -> str:
+    def urdf(self, prefix: str, *, shapes: bool = True, inertial: bool = True) -> str:
         """The fragment's URDF elements with ``${prefix}`` replaced; without ``shapes``, with
-        no ``<visual>`` or ``<collision>`` elements (what a kinematic model reads)."""
-        return (self.template if shapes else self._kinematic_template).replace(PREFIX, prefix)
+        no ``<visual>`` or ``<collision>`` elements (what a kinematic model reads); without
+        ``inertial`` (and without shapes) also with no ``<inertial>`` elements (the joints,
+        frames and limits alone)."""
+        if shapes:
+            template = self.template
+        else:
+            template = self._kinematic_template if inertial else self._skeleton_template
+        return template.replace(PREFIX, prefix)
 
     @cached_property
     def _kinematic_template(self) -> str:
         """:attr:`template` without the links' visual and collision elements."""
+        return self._without("link/visual", "link/collision")
+
+    @cached_property
+    def _skeleton_template(self) -> str:
+        """:attr:`template` without the links' visual, collision and inertial elements."""
+        return self._without("link/visual", "link/collision", "link/inertial")
+
+    def _without(self, *paths: str) -> str:
         root = etree.fromstring(f"<fragment>{self.template}</fragment>")
-        for element in root.findall("link/visual") + root.findall("link/collision"):
+        for element in [e for path in paths for e in root.findall(path)]:
             element.getparent().remove(element)
         return "\n".join(_strip(etree.tostring(e, encoding="unicode")) for e in root)
 

@@ -151,6 +151,15 @@ class ChainBatch:
             self.upper[:, index],
         )
 
+    def pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """FK of every chain with the TCP's rotation (as :meth:`forward`).
+
+        Returns:
+            R_tcp (3, 3, M), p_tcp (3, M), joint origins (n, 3, M), joint axes (n, 3, M), all in
+            the base frame.
+        """
+        return self._walk(q, tcp_rotation=True)
+
     def forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """FK of every chain.
 
@@ -160,26 +169,58 @@ class ChainBatch:
         Returns:
             p_tcp (3, M), joint origins (n, 3, M), joint axes (n, 3, M), all in the base frame.
         """
-        _, p, origins, axes = self.pose(q)
+        _, p, origins, axes = self._walk(q, tcp_rotation=False)
         return p, origins, axes
 
-    def pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """FK of every chain with the TCP's rotation (as :meth:`forward`).
-
-        Returns:
-            R_tcp (3, 3, M), p_tcp (3, M), joint origins (n, 3, M), joint axes (n, 3, M), all in
-            the base frame.
-        """
+    def _walk(
+        self, q: np.ndarray, *, tcp_rotation: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The joint frames from the base to the TCP: (R_tcp or the last joint's child
+        rotation when not ``tcp_rotation``, p_tcp, joint origins, joint axes)."""
         n, M = self.n, q.shape[1]
         R = np.broadcast_to(self.R[0], (3, 3, M)).copy()
-        p = np.broadcast_to(self.p[0], (3, M)).copy()
-        origins = np.empty((n, 3, M))
+        origins = np.empty((n + 1, 3, M))  # the last one is the TCP's position
+        origins[0] = self.p[0]
         axes = np.empty((n, 3, M))
+        c, s, slide = self._motions(q)
         for i in range(n):
-            origins[i] = p
             axes[i] = R[:, 2]
-            _, _, R, p = self._step(i, q[i], R, p)
-        return R, p, origins, axes
+            p = origins[i].copy()
+            self._turn(c[i], s[i], slide[i], R, p)
+            last = i == n - 1 and not tcp_rotation
+            R = self._next(i, R, p, origins[i + 1], rotation=not last)
+        return R, origins[n], origins[:n], axes
+
+    def _motions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """cos and sin of each joint's turn and each joint's slide (n, M), for all joints at
+        once: a prismatic joint turns by 0 * q and a revolute one slides by 0 * q, so cos, sin
+        and the sums are exactly those of each kind alone (bit for bit)."""
+        revolute, sliding = self._kinds
+        angle = q * revolute
+        return np.cos(angle), np.sin(angle), q * sliding
+
+    @staticmethod
+    def _turn(
+        c: np.ndarray, s: np.ndarray, slide: np.ndarray, R: np.ndarray, p: np.ndarray
+    ) -> None:
+        """Joint i's frame (R, p) to its child frame, in place: turned about z by the angle
+        of (c, s), slid along z by ``slide`` (x' = x c + y s, y' = y c - x s)."""
+        scaled = R[:, :2] * c  # (x c, y c)
+        crossed = R[:, 1::-1] * s  # (y s, x s)
+        np.add(scaled[:, 0], crossed[:, 0], out=R[:, 0])
+        np.subtract(scaled[:, 1], crossed[:, 1], out=R[:, 1])
+        p += R[:, 2] * slide
+
+    def _next(
+        self, i: int, R: np.ndarray, p: np.ndarray, p_next: np.ndarray, *, rotation: bool = True
+    ) -> np.ndarray:
+        """From joint i's child frame (R, p) on by the fixed transform after it: p_next is
+        written, the next frame's rotation returned (R itself when not ``rotation``)."""
+        Rf, pf = self.R[i + 1], self.p[i + 1]
+        np.add(p, (R * pf[None]).sum(axis=1), out=p_next)  # p + R pf, summed in column order
+        if not rotation:
+            return R
+        return np.einsum("ijm,jkm->ikm", R, Rf)  # R Rf
 
     def angular_jacobian(self, axes: np.ndarray) -> np.ndarray:
         """Angular velocity columns d omega / d q_i (base frame), shape (n, 3, M): a revolute
@@ -190,32 +231,6 @@ class ChainBatch:
     def _kinds(self) -> tuple[np.ndarray, np.ndarray]:
         """(1.0 for revolute joints, 1.0 for prismatic ones), (n, M) each."""
         return (~self.prismatic).astype(float), self.prismatic.astype(float)
-
-    def _step(
-        self, i: int, qi: np.ndarray, R: np.ndarray, p: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """From joint i's frame (R, p; both updated in place) to its child frame, turned (or
-        slid) by qi, and on to joint i+1's frame: (R_child, p_child, R_next, p_next).
-
-        A prismatic joint turns by 0 * q and a revolute one slides by 0 * q: cos, sin and the
-        sums are then exactly those of each kind alone (bit for bit)."""
-        revolute, sliding = self._kinds
-        angle = qi * revolute[i]
-        c, s = np.cos(angle), np.sin(angle)
-        x = R[:, 0] * c
-        x += R[:, 1] * s
-        y = R[:, 1] * c
-        y -= R[:, 0] * s
-        R[:, 0], R[:, 1] = x, y
-        p += R[:, 2] * (qi * sliding[i])
-        Rf, pf = self.R[i + 1], self.p[i + 1]
-        t = R[:, 0] * pf[0]
-        t += R[:, 1] * pf[1]
-        t += R[:, 2] * pf[2]
-        turned = R[:, 0:1] * Rf[0][None]
-        turned += R[:, 1:2] * Rf[1][None]
-        turned += R[:, 2:3] * Rf[2][None]
-        return R, p, turned, p + t
 
     def frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The child frame of every joint (the frame its next body moves with), batched.
@@ -232,8 +247,11 @@ class ChainBatch:
         p = np.broadcast_to(self.p[0], (3, M)).copy()
         rotations = np.empty((n, 3, 3, M))
         origins = np.empty((n, 3, M))
+        c, s, slide = self._motions(q)
         for i in range(n):
-            rotations[i], origins[i], R, p = self._step(i, q[i], R, p)
+            self._turn(c[i], s[i], slide[i], R, p)
+            rotations[i], origins[i] = R, p
+            R = self._next(i, R, p, p)
         return rotations, origins
 
     def jacobian(self, p_tcp: np.ndarray, origins: np.ndarray, axes: np.ndarray) -> np.ndarray:

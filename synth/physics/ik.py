@@ -32,7 +32,7 @@ import pinocchio as pin
 from synth.model.targets import IKSettings, Target, orientation_error, orientation_within
 from synth.physics.chain import ChainBatch
 from synth.physics.orientation import error_jacobian, residual
-from synth.physics.robot import Robot
+from synth.physics.robot import KinematicModel, Robot
 
 FULL_TURN = 2.0 * np.pi - 1e-9
 _DAMPING = 0.1  # lambda = _DAMPING * |e|^2 + _BIAS
@@ -415,6 +415,50 @@ def verify(robot: Robot, target: Target, q: np.ndarray, settings: IKSettings) ->
         and robot.within_limits(q)
     )
     return ok, pos
+
+
+def verify_many(
+    robot: Robot | KinematicModel, target: Target, Q: np.ndarray, settings: IKSettings
+) -> np.ndarray:
+    """:func:`verify` of each row of Q (k, nq) at once: ok (k,) bool, each equal to
+    ``verify(robot, target, Q[i], settings)[0]`` (the same Pinocchio FK, the same tests; only
+    the per-solution numpy calls are batched)."""
+    Q = np.asarray(Q, dtype=float).reshape(-1, robot.nq)
+    model, data, tcp = robot.model, robot.data, robot.tcp_frame
+    positions = np.empty((len(Q), 3))
+    rotations = np.empty((len(Q), 3, 3)) if target.rotation is not None else None
+    for i, q in enumerate(Q):
+        pin.forwardKinematics(model, data, q)
+        oMf = pin.updateFramePlacement(model, data, tcp)
+        positions[i] = oMf.translation
+        if rotations is not None:
+            rotations[i] = oMf.rotation
+    e = target.position - positions
+    pos = np.array([np.sqrt(row @ row) for row in e])  # as verify: a dot product a row
+    ok = pos <= settings.tolerance
+    if rotations is not None:
+        assert target.rotation is not None
+        rot = orientation_error(target.rotation, rotations.transpose(1, 2, 0))
+        ok &= orientation_within(rot, settings.orientation_tolerance)
+    tol = 1e-9  # as Robot.within_limits
+    ok &= (robot.lower - tol <= Q).all(axis=1) & (robot.upper + tol >= Q).all(axis=1)
+    return ok
+
+
+def first_distinct(Q: np.ndarray, ok: np.ndarray, limit: int, atol: float = 1e-3) -> list[int]:
+    """The rows of Q (k, n) that a greedy pass keeps, in order: ``ok``, and differing from every
+    row kept before by more than atol (inf-norm, as :func:`distinct`), at most ``limit``."""
+    rows = np.flatnonzero(ok)
+    if not len(rows):
+        return []
+    apart = (np.abs(Q[rows, None, :] - Q[None, rows, :]).max(axis=2) > atol).tolist()
+    kept: list[int] = []
+    for a in range(len(rows)):
+        if all(apart[a][b] for b in kept):
+            kept.append(a)
+            if len(kept) >= limit:
+                break
+    return [int(rows[a]) for a in kept]
 
 
 def orientation_of(robot: Robot, target: Target, q: np.ndarray) -> np.ndarray:

@@ -62,6 +62,40 @@ def _quiet_stderr() -> Iterator[None]:
         os.close(fd)
 
 
+def _build_model(urdf: str, composition: Composition | None) -> pin.Model:
+    """Pinocchio's model of a URDF text (a ModelError naming the composition if it fails)."""
+    try:
+        with _quiet_stderr():
+            return pin.buildModelFromXML(urdf)
+    except (ValueError, RuntimeError) as e:
+        name = composition.name if composition else "the URDF"
+        raise ModelError(f"{name}: Pinocchio cannot build a model: {e}") from e
+
+
+class KinematicModel:
+    """A composition's joints, frames and limits in Pinocchio, without its masses: the model
+    of its URDF without inertial, visual and collision elements. Its frames, joint placements
+    and limits are those of :class:`Robot`'s model, so its forward kinematics is the same bit
+    for bit; it builds in about half the time. What checks IK solutions on the URDF
+    (:func:`synth.physics.ik.verify_many`) reads.
+
+    Attributes:
+        model, data: The ``pin.Model`` and a ``pin.Data`` of its own.
+        nq: The DOF.
+        lower, upper: Joint limits [rad | m], shape (nq,).
+        tcp_frame: Pinocchio frame id of the TCP.
+    """
+
+    def __init__(self, composition: Composition):
+        urdf = assemble_urdf(composition, shapes=False, inertial=False)
+        self.model = model = _build_model(urdf, composition)
+        self.data = model.createData()
+        self.nq = model.nq
+        self.lower = model.lowerPositionLimit.copy()
+        self.upper = model.upperPositionLimit.copy()
+        self.tcp_frame = model.getFrameId(TCP_LINK)
+
+
 class Robot:
     """Pinocchio model of one composition (FK, Jacobian, static torques, collision bodies).
 
@@ -86,13 +120,7 @@ class Robot:
         one when first read."""
         self.composition = composition
         self._urdf = urdf if shapes or composition is None else None
-        try:
-            with _quiet_stderr():
-                self.model = pin.buildModelFromXML(urdf)
-        except (ValueError, RuntimeError) as e:
-            name = composition.name if composition else "the URDF"
-            raise ModelError(f"{name}: Pinocchio cannot build a model: {e}") from e
-        model = self.model
+        self.model = model = _build_model(urdf, composition)
         self.data = model.createData()
         self.nq = model.nq
         if model.nq != model.nv:
