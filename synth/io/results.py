@@ -86,6 +86,10 @@ def to_json(value: Any) -> Any:
     if isinstance(value, Mapping):
         return {str(k): to_json(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
+        if all(type(v) is float for v in value):  # a configuration, a waypoint: no recursion
+            if all(map(math.isfinite, value)):
+                return list(value)
+            return [v if math.isfinite(v) else None for v in value]
         return [to_json(v) for v in value]
     if isinstance(value, float) and not math.isfinite(value):
         return None

@@ -138,7 +138,6 @@ class Robot:
         if not model.existFrame(TCP_LINK):
             raise ModelError(f"the URDF has no '{TCP_LINK}' link")
         self.tcp_frame = model.getFrameId(TCP_LINK)
-        self.bodies: tuple[BodyShape, ...] = self._bodies() if composition else ()
         self.cache: dict[object, object] = {}
         """Objects derived from this robot and a task (certifiers, collision models)."""
 
@@ -156,8 +155,12 @@ class Robot:
             self._urdf = assemble_urdf(self.composition)
         return self._urdf
 
-    def _bodies(self) -> tuple[BodyShape, ...]:
-        assert self.composition is not None
+    @cached_property
+    def bodies(self) -> tuple[BodyShape, ...]:
+        """The collision cylinders, base to end effector (found when first read: the
+        kinematics and static stages do not)."""
+        if self.composition is None:
+            return ()
         bodies = []
         for position, spec in enumerate(self.composition.modules):
             for cylinder in spec.collisions:
