@@ -65,18 +65,27 @@ class _Variables:
         self.bounded = ~self.full
         self.mid = (upper + lower) / 2.0
         self.half = (upper - lower) / 2.0
+        # Without full-turn joints (the common case) each map is its bounded branch alone:
+        # the same numbers as the selection between both branches, one computed.
+        self.all_bounded = bool(self.bounded.all())
 
     def to_u(self, q: np.ndarray) -> np.ndarray:
         ratio = np.clip((q - self.mid) / self.half, -1.0, 1.0)
         return np.where(self.bounded, np.arcsin(ratio), q)
 
     def to_q(self, u: np.ndarray) -> np.ndarray:
+        if self.all_bounded:
+            return self.mid + self.half * np.sin(u)
         return np.where(self.bounded, self.mid + self.half * np.sin(u), u)
 
     def dq_du(self, u: np.ndarray) -> np.ndarray:
+        if self.all_bounded:
+            return self.half * np.cos(u)
         return np.where(self.bounded, self.half * np.cos(u), 1.0)
 
     def wrap(self, u: np.ndarray) -> np.ndarray:
+        if self.all_bounded:
+            return u
         return np.where(self.full, (u - self.lower) % (2.0 * np.pi) + self.lower, u)
 
 
@@ -121,39 +130,42 @@ def solve_batch(
     M = batch.size
     target = np.asarray(position, dtype=float).reshape(3, -1)
     var = _Variables(batch.lower, batch.upper)
-    u = var.to_u(q0)
-    best_u = u.copy()
+    best_u = var.to_u(q0)
     best = np.full(M, np.inf)
-    stall = np.zeros(M, dtype=np.int64)
+    # The state of the seeds still running, compacted (column k is seed active[k]); a seed
+    # that stops hands its best iterate back to best_u and best.
     active = np.arange(M)
     sub, sub_var, sub_target = batch, var, target
+    u, bu, bn = best_u.copy(), best_u.copy(), best.copy()
+    stall = np.zeros(M, dtype=np.int64)
     for _ in range(settings.max_iterations):
-        ua = u[:, active]
-        p_tcp, origins, axes = sub.forward(sub_var.to_q(ua))
+        p_tcp, origins, axes = sub.forward(sub_var.to_q(u))
         err = sub_target - p_tcp
         norm = np.sqrt((err * err).sum(axis=0))
-        better = norm < best[active]
-        improved = norm < best[active] * (1.0 - _IMPROVEMENT)
-        best_u[:, active] = np.where(better, ua, best_u[:, active])
-        best[active] = np.where(better, norm, best[active])
-        stall[active] = np.where(improved, 0, stall[active] + 1)
-        keep = (norm > settings.tolerance) & (stall[active] < settings.patience)
+        better = norm < bn
+        improved = norm < bn * (1.0 - _IMPROVEMENT)
+        bu = np.where(better, u, bu)
+        bn = np.where(better, norm, bn)
+        stall = np.where(improved, 0, stall + 1)
+        keep = (norm > settings.tolerance) & (stall < settings.patience)
         if not keep.any():
             break
         if not keep.all():
+            stop = ~keep
+            best_u[:, active[stop]], best[active[stop]] = bu[:, stop], bn[stop]
             active = active[keep]
             sub = sub.take(keep)
             sub_var = _Variables(sub.lower, sub.upper)
             sub_target = sub_target[:, keep] if sub_target.shape[1] > 1 else sub_target
-            err, origins, axes, p_tcp, ua = (
+            err, origins, axes, p_tcp, u = (
                 err[:, keep],
                 origins[..., keep],
                 axes[..., keep],
                 p_tcp[:, keep],
-                ua[:, keep],
+                u[:, keep],
             )
-            norm = norm[keep]
-        J = sub.jacobian(p_tcp, origins, axes) * sub_var.dq_du(ua)[:, None, :]  # (n, 3, m)
+            norm, bu, bn, stall = norm[keep], bu[:, keep], bn[keep], stall[keep]
+        J = sub.jacobian(p_tcp, origins, axes) * sub_var.dq_du(u)[:, None, :]  # (n, 3, m)
         A = (J[:, :, None, :] * J[:, None, :, :]).sum(axis=0)  # (3, 3, m)
         lam = _DAMPING * norm * norm + _BIAS
         A[0, 0] += lam
@@ -161,7 +173,8 @@ def solve_batch(
         A[2, 2] += lam
         y = _solve_sym3(A, err)
         du = (J * y[None]).sum(axis=1)  # (n, m)
-        u[:, active] = sub_var.wrap(ua + _cap(du, axis=0))
+        u = sub_var.wrap(u + _cap(du, axis=0))
+    best_u[:, active], best[active] = bu, bn
     q = var.to_q(best_u)
     return q, best, best <= settings.tolerance
 
