@@ -39,12 +39,12 @@ class Composition:
     index: int
     modules: tuple[ModuleSpec, ...]
 
-    @property
+    @cached_property  # read by every stage, the seeds and the store (the fields are frozen)
     def name(self) -> str:
         """Readable name: module names joined by ``-``, e.g. ``B-J1-L1-J1-L3-EE2``."""
         return SEPARATOR.join(m.name for m in self.modules)
 
-    @property
+    @cached_property
     def dof(self) -> int:
         """Degrees of freedom: joint modules plus the end effector's."""
         return sum(m.dof for m in self.modules)

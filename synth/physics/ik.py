@@ -464,7 +464,10 @@ def first_distinct(Q: np.ndarray, ok: np.ndarray, limit: int, atol: float = 1e-3
     rows = np.flatnonzero(ok)
     if not len(rows):
         return []
-    apart = (np.abs(Q[rows, None, :] - Q[None, rows, :]).max(axis=2) > atol).tolist()
+    apart = np.abs(Q[rows, None, :] - Q[None, rows, :]).max(axis=2) > atol
+    if apart.sum() == len(rows) * (len(rows) - 1):  # all apart (the diagonal is not)
+        return [int(r) for r in rows[:limit]]
+    apart = apart.tolist()
     kept: list[int] = []
     for a in range(len(rows)):
         if all(apart[a][b] for b in kept):
