@@ -11,6 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from synth.model.assembly import assemble_urdf
+from synth.model.composition import Enumeration
+from synth.model.library import load_library, shipped_libraries_root
+from synth.model.module import _zeros
 from synth.model.targets import IKSettings, Target
 from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.ik import distinct, first_distinct, verify, verify_many
@@ -156,3 +160,25 @@ def test_kinematic_model_is_the_robots_without_masses(library):
             pin.forwardKinematics(bare, skeleton.data, q)
             ours = pin.updateFramePlacement(bare, skeleton.data, skeleton.tcp_frame)
             assert ours.homogeneous.tobytes() == robot.tcp_pose(q).tobytes()
+
+
+def test_models_without_zero_origins_equal_the_whole_urdfs_of_every_kit():
+    """The model's URDF drops ``rpy="0 0 0"`` and origins of ``xyz="0 0 0"`` alone (urdfdom's
+    defaults): Pinocchio's model still equals the whole URDF's, for each shipped kit."""
+    for kit in ("paper", "improv", "timor_primitives"):
+        library = load_library(shipped_libraries_root() / kit)
+        enumeration = Enumeration(library, 1, 7)
+        rng = np.random.default_rng(4)
+        for k in rng.integers(1, len(enumeration) + 1, 15):
+            composition = enumeration.at(int(k))
+            text = assemble_urdf(composition, shapes=False)
+            assert 'rpy="0 0 0"' not in text
+            whole = pin.buildModelFromXML(assemble_urdf(composition))
+            assert Robot.from_composition(composition).model == whole
+
+
+def test_only_positive_zero_origins_are_dropped():
+    assert _zeros("0 0 0") and _zeros("0.0 0e0 +0")
+    assert (
+        not _zeros("-0 0 0") and not _zeros("0 0 1e-300") and not _zeros("0 0") and not _zeros(None)
+    )

@@ -230,9 +230,17 @@ class ModuleSpec:
         return self._without("link/visual", "link/collision", "link/inertial")
 
     def _without(self, *paths: str) -> str:
+        """:attr:`template` without the elements at ``paths`` and without the origins' zero
+        attributes (``rpy="0 0 0"``, an origin of ``xyz="0 0 0"`` alone): urdfdom's defaults,
+        the same model, and parsing them is a sixth of Pinocchio's time."""
         root = etree.fromstring(f"<fragment>{self.template}</fragment>")
         for element in [e for path in paths for e in root.findall(path)]:
             element.getparent().remove(element)
+        for origin in root.iter("origin"):
+            if _zeros(origin.get("rpy")):
+                del origin.attrib["rpy"]
+            if set(origin.attrib) <= {"xyz"} and _zeros(origin.get("xyz", "0 0 0")):
+                origin.getparent().remove(origin)
         return "\n".join(_strip(etree.tostring(e, encoding="unicode")) for e in root)
 
 
@@ -790,6 +798,14 @@ def _check_tree(
             on_trail.add(cursor)
             cursor = parent_of[cursor][1]
         rooted.update(trail)
+
+
+def _zeros(text: str | None) -> bool:
+    """True for three numbers that are all +0.0 (what urdfdom assumes for an absent origin)."""
+    if text is None:
+        return False
+    values = [float(t) for t in text.split()]
+    return len(values) == 3 and all(v == 0.0 and math.copysign(1.0, v) > 0 for v in values)
 
 
 def _strip(xml: str) -> str:
