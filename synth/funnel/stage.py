@@ -89,14 +89,25 @@ class Context:
     def __init__(self) -> None:
         self._robots: dict[str, Robot] = {}
         self._problems: dict[str, Problem] = {}
+        self._parts: tuple[Task, tuple[Any, ...]] | None = None
 
     def problem(self, composition: Composition, task: Task) -> Problem:
         """The composition's problem for the task, built once (while its robot is cached)."""
         robot = self.robot(composition)
         problem = self._problems.get(composition.name)
         if problem is None or problem.robot is not robot or problem.task is not task:
-            problem = self._problems[composition.name] = Problem.of(robot, task)
+            problem = self._problems[composition.name] = self._problem_of(robot, task)
         return problem
+
+    def _problem_of(self, robot: Robot, task: Task) -> Problem:
+        """``Problem.of(robot, task)``, with the parts that depend on the task alone (the
+        goals, the loads, the obstacles in the base frame: frozen values) computed once per
+        task and shared by the problems built for it."""
+        if self._parts is None or self._parts[0] is not task:
+            problem = Problem.of(robot, task)
+            self._parts = (task, (problem.goals, problem.phases, problem.obstacles))
+            return problem
+        return Problem(robot, task, *self._parts[1])
 
     def robot(self, composition: Composition) -> Robot:
         robot = self._robots.pop(composition.name, None)  # re-inserted: last used goes last
