@@ -6,11 +6,12 @@ of the TCP positions over the joint ranges) cannot be reached, so no IK can succ
 those compositions are rejected with the distance the bounds prove. Then the screen runs
 :func:`synth.physics.ik.solve_batch` over all candidates of a batch with the same DOF and all
 their seeds at once, goal by goal (each only for those that reached the earlier goals). Each
-converged seed is then checked on the composition's URDF with Pinocchio (FK error and limits):
-only verified solutions count. A target with an orientation is screened on its position first
-and then, for the candidates whose position is reached, on position and orientation at once
-(:func:`synth.physics.ik.solve_batch_pose`, batched as the position screen,
-:mod:`synth.funnel.oriented`) from the position screen's iterates and the same seeds;
+converged seed is then checked on the composition's URDF with Pinocchio (FK error and limits;
+:class:`~synth.physics.robot.KinematicModel`, the URDF's model without masses, the same FK bit
+for bit): only verified solutions count. A target with an orientation is screened on its
+position first and then, for the candidates whose position is reached, on position and
+orientation at once (:func:`synth.physics.ik.solve_batch_pose`, batched as the position
+screen, :mod:`synth.funnel.oriented`) from the position screen's iterates and the same seeds;
 Pinocchio's check applies the same orientation test
 (:func:`synth.model.targets.orientation_within`).
 """
