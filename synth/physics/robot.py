@@ -62,6 +62,40 @@ def _quiet_stderr() -> Iterator[None]:
         os.close(fd)
 
 
+def _build_model(urdf: str, composition: Composition | None) -> pin.Model:
+    """Pinocchio's model of a URDF text (a ModelError naming the composition if it fails)."""
+    try:
+        with _quiet_stderr():
+            return pin.buildModelFromXML(urdf)
+    except (ValueError, RuntimeError) as e:
+        name = composition.name if composition else "the URDF"
+        raise ModelError(f"{name}: Pinocchio cannot build a model: {e}") from e
+
+
+class KinematicModel:
+    """A composition's joints, frames and limits in Pinocchio, without its masses: the model
+    of its URDF without inertial, visual and collision elements. Its frames, joint placements
+    and limits are those of :class:`Robot`'s model, so its forward kinematics is the same bit
+    for bit; it builds in about half the time. What checks IK solutions on the URDF
+    (:func:`synth.physics.ik.verify_many`) reads.
+
+    Attributes:
+        model, data: The ``pin.Model`` and a ``pin.Data`` of its own.
+        nq: The DOF.
+        lower, upper: Joint limits [rad | m], shape (nq,).
+        tcp_frame: Pinocchio frame id of the TCP.
+    """
+
+    def __init__(self, composition: Composition):
+        urdf = assemble_urdf(composition, shapes=False, inertial=False)
+        self.model = model = _build_model(urdf, composition)
+        self.data = model.createData()
+        self.nq = model.nq
+        self.lower = model.lowerPositionLimit.copy()
+        self.upper = model.upperPositionLimit.copy()
+        self.tcp_frame = model.getFrameId(TCP_LINK)
+
+
 class Robot:
     """Pinocchio model of one composition (FK, Jacobian, static torques, collision bodies).
 
@@ -86,13 +120,7 @@ class Robot:
         one when first read."""
         self.composition = composition
         self._urdf = urdf if shapes or composition is None else None
-        try:
-            with _quiet_stderr():
-                self.model = pin.buildModelFromXML(urdf)
-        except (ValueError, RuntimeError) as e:
-            name = composition.name if composition else "the URDF"
-            raise ModelError(f"{name}: Pinocchio cannot build a model: {e}") from e
-        model = self.model
+        self.model = model = _build_model(urdf, composition)
         self.data = model.createData()
         self.nq = model.nq
         if model.nq != model.nv:
@@ -110,7 +138,6 @@ class Robot:
         if not model.existFrame(TCP_LINK):
             raise ModelError(f"the URDF has no '{TCP_LINK}' link")
         self.tcp_frame = model.getFrameId(TCP_LINK)
-        self.bodies: tuple[BodyShape, ...] = self._bodies() if composition else ()
         self.cache: dict[object, object] = {}
         """Objects derived from this robot and a task (certifiers, collision models)."""
 
@@ -128,8 +155,12 @@ class Robot:
             self._urdf = assemble_urdf(self.composition)
         return self._urdf
 
-    def _bodies(self) -> tuple[BodyShape, ...]:
-        assert self.composition is not None
+    @cached_property
+    def bodies(self) -> tuple[BodyShape, ...]:
+        """The collision cylinders, base to end effector (found when first read: the
+        kinematics and static stages do not)."""
+        if self.composition is None:
+            return ()
         bodies = []
         for position, spec in enumerate(self.composition.modules):
             for cylinder in spec.collisions:
