@@ -61,7 +61,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from synth.model.shapes import Box, Cylinder, Floor, Shape, Sphere
-from synth.physics.certify import certify
+from synth.physics.certify import certify_intervals
 from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.path import JointPath, sample_times
 from synth.physics.proximity import BatchedShapes
@@ -642,25 +642,33 @@ class CollisionModel:
         cleared = np.all(free[:span] >= worst, axis=1) & np.all(free[1 : span + 1] >= worst, axis=1)
         uncleared = np.flatnonzero(~cleared)
         samples = np.union1d(uncleared, uncleared + 1)
-        full = dict(zip(samples.tolist(), self.values_along(Q[samples]), strict=True))
-        for k in uncleared.tolist():
-            ends = np.vstack([full[k], full[k + 1]])
-            result = certify(
-                path, times[k : k + 2], ends, self._evaluate, self._holds, self._violates
+        full = self.values_along(Q[samples])
+        where = np.searchsorted(samples, uncleared)
+        outcome = certify_intervals(
+            path,
+            times[uncleared],
+            times[uncleared + 1],
+            full[where],
+            full[where + 1],
+            self._evaluate,
+            self._holds,
+            self._violates,
+        )
+        failed = len(uncleared) if outcome.failed < 0 else outcome.failed + 1
+        count += 2 * failed + outcome.evaluations
+        result = outcome.certificate
+        if not result.ok:
+            assert result.values is not None and result.q is not None
+            d = (
+                result.values
+                if result.end_values is None
+                else np.minimum(result.values, result.end_values)
             )
-            count += 2 + result.evaluations
-            if not result.ok:
-                assert result.values is not None and result.q is not None
-                d = (
-                    result.values
-                    if result.end_values is None
-                    else np.minimum(result.values, result.end_values)
-                )
-                pair = int(np.argmin(d))
-                lowest = min(lowest, float(d[pair]))
-                return PathCheck(
-                    False, self.contact(pair, float(d[pair])), result.t, result.q, lowest, count
-                )
+            pair = int(np.argmin(d))
+            lowest = min(lowest, float(d[pair]))
+            return PathCheck(
+                False, self.contact(pair, float(d[pair])), result.t, result.q, lowest, count
+            )
         if first_hit < len(times):
             d = D[first_hit]
             which = int(np.argmin(d))
