@@ -31,6 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+BLOCK = 512
+"""Configurations per block of :meth:`BatchedShapes.closest` (cache-sized arrays)."""
+
 
 def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Dot products over the coordinate axis -2 of (..., 3, m) arrays (quicker than a sum over
@@ -154,7 +157,24 @@ class BatchedShapes:
         With ``overall`` only the smallest value over both kinds counts: self pairs whose lower
         end exceeds the closest obstacle value are not computed either, and the self value is
         inf where none can be below it (refining only raises self values).
+
+        Configurations go through in blocks of :data:`BLOCK` (every value is computed from
+        its own configuration's column alone, so the blocks change no bit; arrays of a few
+        hundred columns stay in the processor's caches, which a few thousand do not).
         """
+        m = origins.shape[-1]
+        if m > BLOCK:
+            parts = [
+                self._closest(rotations[..., s : s + BLOCK], origins[..., s : s + BLOCK], overall)
+                for s in range(0, m, BLOCK)
+            ]
+            return tuple(np.concatenate(x) for x in zip(*parts, strict=True))  # type: ignore[return-value]
+        return self._closest(rotations, origins, overall)
+
+    def _closest(
+        self, rotations: np.ndarray, origins: np.ndarray, overall: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`closest` on one block of configurations."""
         centre, axis = self.poses(rotations, origins)
         m = centre.shape[-1]
         world, coal = self._world(centre, axis)
