@@ -10,9 +10,11 @@ import pytest
 from synth.io.recheck import UrdfKinematics
 from synth.model.composition import Enumeration, parse_composition
 from synth.model.task import Task
-from synth.physics.collision import REFINE, SELF_MARGIN, CollisionModel, Obstacle
+from synth.physics.certify import certify
+from synth.physics.collision import REFINE, SELF_MARGIN, CollisionModel, Obstacle, PathCheck
 from synth.physics.distances import point_cylinder
 from synth.physics.path import JointPath, sample_times
+from synth.physics.problem import Problem
 from synth.physics.robot import Robot
 from synth.physics.robot import _quiet_stderr as _quiet
 from tests.utils import random_compositions
@@ -320,3 +322,79 @@ def test_self_collision_pairs_skip_neighbours(library):
     assert self_pairs and all(module[b] - module[a] >= 2 for a, b in self_pairs)
     expected = sum(1 for a in range(7) for b in range(a + 1, 7) if module[b] - module[a] >= 2)
     assert len(self_pairs) == expected == 10 + 4
+
+
+def _check_path_reference(model: CollisionModel, path: JointPath, dt: float) -> PathCheck:
+    """check_path as it was before the batched bisection and the values' floor: every
+    uncleared interval certified on its own in turn (certify), with exact values."""
+    times = np.union1d(sample_times(dt), path.breaks)
+    Q = path.at(times)
+    D, pairs = model.clearances_along(Q)
+    count, lowest = len(times), float(D.min())
+    in_contact = np.flatnonzero(D.min(axis=1) <= 0.0)
+    first_hit = int(in_contact[0]) if len(in_contact) else len(times)
+    split, span = model.n_obstacle_pairs, min(first_hit, len(times) - 1)
+    need = (np.abs(np.diff(Q[: span + 1], axis=0)) @ model.weights.T) / 2.0
+    worst = np.stack(
+        [need[:, :split].max(axis=1, initial=0.0), need[:, split:].max(axis=1, initial=0.0)],
+        axis=1,
+    )
+    free = D - np.array([float(model._obstacle_margin.max(initial=0.0)), SELF_MARGIN])
+    cleared = np.all(free[:span] >= worst, axis=1) & np.all(free[1 : span + 1] >= worst, axis=1)
+    for k in np.flatnonzero(~cleared).tolist():
+        ends = model.values_along(Q[k : k + 2])
+        result = certify(
+            path, times[k : k + 2], ends, model.values_along, model._holds, model._violates
+        )
+        count += 2 + result.evaluations
+        if not result.ok:
+            assert result.values is not None
+            d = (
+                result.values
+                if result.end_values is None
+                else np.minimum(result.values, result.end_values)
+            )
+            pair = int(np.argmin(d))
+            lowest = min(lowest, float(d[pair]))
+            return PathCheck(
+                False, model.contact(pair, float(d[pair])), result.t, result.q, lowest, count
+            )
+    if first_hit < len(times):
+        which = int(np.argmin(D[first_hit]))
+        contact = model.contact(int(pairs[first_hit, which]), float(D[first_hit, which]))
+        return PathCheck(False, contact, float(times[first_hit]), Q[first_hit], lowest, count)
+    return PathCheck(True, None, np.nan, None, lowest, count)
+
+
+def test_check_path_equals_certifying_each_interval_in_turn(library):
+    """The batched bisection with the values' floor gives what certifying each uncleared
+    interval in turn with exact values gives: the same contact, time, configuration, lowest
+    clearance and count, on random paths of random compositions among the paper's spheres."""
+    task = Task.default()
+    rng = np.random.default_rng(17)
+    outcomes = set()
+    for composition in random_compositions(library, 10, seed=19, min_dof=3, max_dof=7):
+        robot = Robot.from_composition(composition)
+        model = Problem.of(robot, task).collisions
+        for _ in range(4):
+            q0, q1 = rng.uniform(robot.lower, robot.upper, size=(2, robot.nq))
+            path = JointPath.cubic(q0, q0 + rng.uniform(0.05, 1.0) * (q1 - q0))
+            dt = float(rng.choice([0.004, 0.02, 0.1]))
+            got, expected = model.check_path(path, dt), _check_path_reference(model, path, dt)
+            assert (got.free, got.samples, got.min_clearance) == (
+                expected.free,
+                expected.samples,
+                expected.min_clearance,
+            )
+            assert got.contact == expected.contact
+            assert got.t == expected.t or (np.isnan(got.t) and np.isnan(expected.t))
+            if expected.q is not None:
+                np.testing.assert_array_equal(got.q, expected.q)
+            outcomes.add(
+                "free"
+                if got.free
+                else "between"
+                if got.samples > 0 and not np.isin(got.t, sample_times(dt))
+                else "at a sample"
+            )
+    assert {"free", "between"} <= outcomes

@@ -105,3 +105,28 @@ def test_closest_in_blocks_equals_one_pass_bit_for_bit(library):
             whole = shapes._closest(R, p, overall)
             for a, b in zip(blocks, whole, strict=True):
                 np.testing.assert_array_equal(a, b)
+
+
+def test_values_with_a_floor_are_exact_up_to_it_and_lower_bounds_above(library):
+    """With a floor, every self value that is at most max(floor, REFINE) is the same bits as
+    without one; the others are lower bounds (to rounding) that exceed it; the Coal flags are
+    the same."""
+    task = Task.default()
+    rng = np.random.default_rng(11)
+    seen_bounds = 0
+    for composition in random_compositions(library, 6, seed=13, min_dof=3, max_dof=7):
+        robot = Robot.from_composition(composition)
+        chain, shapes = Problem.of(robot, task).collisions._batched
+        Q = rng.uniform(robot.lower, robot.upper, size=(300, robot.nq))
+        R, p = chain.frames(Q.T)
+        exact, coal_exact = shapes.values(R, p)
+        for floor in (0.0, 0.01, 0.05, 0.3):
+            values, coal_floor = shapes.values(R, p, floor=floor)
+            np.testing.assert_array_equal(coal_floor, coal_exact)
+            small = exact <= max(floor, shapes.refine)
+            np.testing.assert_array_equal(values[small], exact[small])
+            bound = values != exact
+            assert np.all(values[bound] <= exact[bound] + 1e-12)  # tight where collinear
+            assert np.all(values[bound] > max(floor, shapes.refine))
+            seen_bounds += int(bound.sum())
+    assert seen_bounds > 0

@@ -338,12 +338,15 @@ class CollisionModel:
         )
         return chain, shapes
 
-    def values_along(self, Q: np.ndarray) -> np.ndarray:
+    def values_along(self, Q: np.ndarray, floor: float | None = None) -> np.ndarray:
         """:meth:`distances` at every configuration of Q (m, nq), shape (m, n_pairs).
 
         Closed forms over all configurations at once (:mod:`synth.physics.proximity`); the
         configurations those do not settle (a self pair to refine, an obstacle's centre
         inside a cylinder) are evaluated with Coal, one by one, as :meth:`distances` does.
+        With a ``floor`` [m], self values that cannot be at most it (nor at most
+        :data:`REFINE`) may be lower bounds above it instead
+        (:meth:`~synth.physics.proximity.BatchedShapes.values`).
         """
         Q = np.asarray(Q, dtype=float).reshape(-1, self.robot.nq)
         if not len(Q):
@@ -351,7 +354,7 @@ class CollisionModel:
         if not self.closed_form:
             return np.array([self._distances_at(q) for q in Q]).reshape(len(Q), len(self.pairs))
         chain, shapes = self._batched
-        values, coal_needed = shapes.values(*chain.frames(Q.T))
+        values, coal_needed = shapes.values(*chain.frames(Q.T), floor=floor)
         for k in np.flatnonzero(coal_needed):
             values[k] = self._distances_at(Q[k])
         return values
@@ -642,7 +645,14 @@ class CollisionModel:
         cleared = np.all(free[:span] >= worst, axis=1) & np.all(free[1 : span + 1] >= worst, axis=1)
         uncleared = np.flatnonzero(~cleared)
         samples = np.union1d(uncleared, uncleared + 1)
-        full = self.values_along(Q[samples])
+        # Every threshold the bisection tests is at most the largest need of these intervals
+        # (its pieces move less): values above it need not be exact (values_along's floor).
+        floor = float((need[uncleared] + self.margins).max(initial=0.0)) + 1e-9
+
+        def evaluate(Q: np.ndarray) -> np.ndarray:
+            return self.values_along(Q, floor)
+
+        full = evaluate(Q[samples])
         where = np.searchsorted(samples, uncleared)
         outcome = certify_intervals(
             path,
@@ -650,7 +660,7 @@ class CollisionModel:
             times[uncleared + 1],
             full[where],
             full[where + 1],
-            self._evaluate,
+            evaluate,
             self._holds,
             self._violates,
         )
@@ -675,9 +685,6 @@ class CollisionModel:
             contact = self.contact(int(pairs[first_hit, which]), float(d[which]))
             return PathCheck(False, contact, float(times[first_hit]), Q[first_hit], lowest, count)
         return PathCheck(True, None, np.nan, None, lowest, count)
-
-    def _evaluate(self, Q: np.ndarray) -> np.ndarray:
-        return self.values_along(Q)
 
     def _holds(self, d0: np.ndarray, d1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
         need = (np.abs(q1 - q0) @ self.weights.T) / 2.0 + self.margins

@@ -136,11 +136,17 @@ class BatchedShapes:
     ) -> np.ndarray:
         """Capsule values [m] of self pairs ``pair`` at configurations ``k`` (both (N,))."""
         a, b = self.self_pairs[pair, 0], self.self_pairs[pair, 1]
+        return self._segments(centre, axis, a, b, k) - self.radius[a] - self.radius[b]
+
+    def _segments(
+        self, centre: np.ndarray, axis: np.ndarray, a: np.ndarray, b: np.ndarray, k: np.ndarray
+    ) -> np.ndarray:
+        """Distances [m] between the axis segments of bodies a and b at configurations k
+        (all (N,))."""
         ca, cb = centre[a, :, k].T, centre[b, :, k].T  # (3, N)
         xa = axis[a, :, k].T * self.half[a]
         xb = axis[b, :, k].T * self.half[b]
-        gap = segment_distance(ca - xa, ca + xa, cb - xb, cb + xb)
-        return gap - self.radius[a] - self.radius[b]
+        return segment_distance(ca - xa, ca + xa, cb - xb, cb + xb)
 
     def closest(
         self, rotations: np.ndarray, origins: np.ndarray, *, overall: bool = False
@@ -199,18 +205,34 @@ class BatchedShapes:
         s_value = values[s_pair, np.arange(m)]
         return w_value, w_pair, s_value, s_pair, coal | (s_value <= self.refine)
 
-    def values(self, rotations: np.ndarray, origins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def values(
+        self, rotations: np.ndarray, origins: np.ndarray, floor: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(values (m, B * O + P) in the collision model's pair order, and (m,) whether a
         configuration needs Coal: an obstacle centre inside a cylinder, or a self pair's
-        capsules within ``refine``)."""
+        capsules within ``refine``).
+
+        With a ``floor`` [m], a self pair's value is exact only where it can be at most
+        ``max(floor, refine)``: elsewhere it is the lower bound ``|c_a - c_b| - (h_a + r_a +
+        h_b + r_b)`` of its capsules' distance, which then exceeds that. A test of the values
+        against thresholds of at most ``floor`` has the same outcome either way, and so have
+        the smallest value and its pair wherever that is at most ``floor``, and the Coal
+        flags; the exact values are the same bits as without a floor.
+        """
         centre, axis = self.poses(rotations, origins)
         world, coal = self._world(centre, axis)
         if len(self.self_pairs):
             a, b = self.self_pairs[:, 0], self.self_pairs[:, 1]
-            ha, hb = self.half[a][:, None, None], self.half[b][:, None, None]
-            ca, cb, xa, xb = centre[a], centre[b], axis[a] * ha, axis[b] * hb
-            gap = segment_distance(ca - xa, ca + xa, cb - xb, cb + xb)
-            own = gap - (self.radius[a] + self.radius[b])[:, None]
+            radii = (self.radius[a] + self.radius[b])[:, None]
+            if floor is None:
+                ha, hb = self.half[a][:, None, None], self.half[b][:, None, None]
+                ca, cb, xa, xb = centre[a], centre[b], axis[a] * ha, axis[b] * hb
+                own = segment_distance(ca - xa, ca + xa, cb - xb, cb + xb) - radii
+            else:
+                gap = centre[a] - centre[b]  # (P, 3, m)
+                own = np.sqrt(_dot(gap, gap)) - radii - (self.half[a] + self.half[b])[:, None]
+                pair, k = np.nonzero(own <= max(floor, self.refine) + 1e-9)  # rounding
+                own[pair, k] = self._segments(centre, axis, a[pair], b[pair], k) - radii[pair, 0]
             coal |= (own <= self.refine).any(axis=0)
             world = np.concatenate([world, own])
         return world.T, coal
