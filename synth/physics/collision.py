@@ -62,7 +62,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from synth.model.shapes import Box, Cylinder, Floor, Shape, Sphere
-from synth.physics.certify import certify
+from synth.physics.certify import certify_intervals
 from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.path import JointPath, sample_times
 from synth.physics.proximity import BatchedShapes
@@ -351,12 +351,15 @@ class CollisionModel:
         )
         return chain, shapes
 
-    def values_along(self, Q: np.ndarray) -> np.ndarray:
+    def values_along(self, Q: np.ndarray, floor: float | None = None) -> np.ndarray:
         """:meth:`distances` at every configuration of Q (m, nq), shape (m, n_pairs).
 
         Closed forms over all configurations at once (:mod:`synth.physics.proximity`); the
         configurations those do not settle (a self pair to refine, an obstacle's centre
         inside a cylinder) are evaluated with Coal, one by one, as :meth:`distances` does.
+        With a ``floor`` [m], self values that cannot be at most it (nor at most
+        :data:`REFINE`) may be lower bounds above it instead
+        (:meth:`~synth.physics.proximity.BatchedShapes.values`).
         """
         Q = np.asarray(Q, dtype=float).reshape(-1, self.robot.nq)
         if not len(Q):
@@ -364,7 +367,7 @@ class CollisionModel:
         if not self.closed_form:
             return np.array([self._distances_at(q) for q in Q]).reshape(len(Q), len(self.pairs))
         chain, shapes = self._batched
-        values, coal_needed = shapes.values(*chain.frames(Q.T))
+        values, coal_needed = shapes.values(*chain.frames(Q.T), floor=floor)
         for k in np.flatnonzero(coal_needed):
             values[k] = self._distances_at(Q[k])
         return values
@@ -654,34 +657,46 @@ class CollisionModel:
         cleared = np.all(free[:span] >= worst, axis=1) & np.all(free[1 : span + 1] >= worst, axis=1)
         uncleared = np.flatnonzero(~cleared)
         samples = np.union1d(uncleared, uncleared + 1)
-        full = dict(zip(samples.tolist(), self.values_along(Q[samples]), strict=True))
-        for k in uncleared.tolist():
-            ends = np.vstack([full[k], full[k + 1]])
-            result = certify(
-                path, times[k : k + 2], ends, self._evaluate, self._holds, self._violates
+        # Every threshold the bisection tests is at most the largest need of these intervals
+        # (its pieces move less): values above it need not be exact (values_along's floor).
+        floor = float((need[uncleared] + self.margins).max(initial=0.0)) + 1e-9
+
+        def evaluate(Q: np.ndarray) -> np.ndarray:
+            return self.values_along(Q, floor)
+
+        full = evaluate(Q[samples])
+        where = np.searchsorted(samples, uncleared)
+        outcome = certify_intervals(
+            path,
+            times[uncleared],
+            times[uncleared + 1],
+            full[where],
+            full[where + 1],
+            evaluate,
+            self._holds,
+            self._violates,
+        )
+        failed = len(uncleared) if outcome.failed < 0 else outcome.failed + 1
+        count += 2 * failed + outcome.evaluations
+        result = outcome.certificate
+        if not result.ok:
+            assert result.values is not None and result.q is not None
+            d = (
+                result.values
+                if result.end_values is None
+                else np.minimum(result.values, result.end_values)
             )
-            count += 2 + result.evaluations
-            if not result.ok:
-                assert result.values is not None and result.q is not None
-                d = (
-                    result.values
-                    if result.end_values is None
-                    else np.minimum(result.values, result.end_values)
-                )
-                pair = int(np.argmin(d))
-                lowest = min(lowest, float(d[pair]))
-                return PathCheck(
-                    False, self.contact(pair, float(d[pair])), result.t, result.q, lowest, count
-                )
+            pair = int(np.argmin(d))
+            lowest = min(lowest, float(d[pair]))
+            return PathCheck(
+                False, self.contact(pair, float(d[pair])), result.t, result.q, lowest, count
+            )
         if first_hit < len(times):
             d = D[first_hit]
             which = int(np.argmin(d))
             contact = self.contact(int(pairs[first_hit, which]), float(d[which]))
             return PathCheck(False, contact, float(times[first_hit]), Q[first_hit], lowest, count)
         return PathCheck(True, None, np.nan, None, lowest, count)
-
-    def _evaluate(self, Q: np.ndarray) -> np.ndarray:
-        return self.values_along(Q)
 
     def _holds(self, d0: np.ndarray, d1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
         need = (np.abs(q1 - q0) @ self.weights.T) / 2.0 + self.margins
