@@ -116,3 +116,28 @@ def test_static_torques_many_equal_static_torques_bit_for_bit(library):
         for g in (None, gravity):
             one = np.array([robot.static_torques(q, force, moment, gravity=g) for q in Q])
             assert np.array_equal(robot.static_torques_many(Q, force, moment, gravity=g), one)
+
+
+def test_a_force_alone_is_held_by_the_payload_models_gravity(library):
+    """A force alone goes through one Pinocchio call (the generalised gravity of a model whose
+    only mass is 1 kg at the TCP, under the force as its field): equal to the Jacobian's
+    -J^T f to 1e-12 on random compositions and forces, the batched call bit for bit."""
+    import pinocchio as pin
+
+    rng = np.random.default_rng(21)
+    for composition in random_compositions(library, 12, seed=22, min_dof=1, max_dof=7):
+        robot = Robot.from_composition(composition)
+        force = rng.normal(size=3) * 60.0
+        Q = rng.uniform(robot.lower, robot.upper, size=(30, robot.nq))
+        jacobians = [
+            pin.computeFrameJacobian(
+                robot.model, robot.data, q, robot.tcp_frame, pin.LOCAL_WORLD_ALIGNED
+            )
+            for q in Q
+        ]
+        expected = np.array([-(J[:3].T @ force) for J in jacobians])
+        one = np.array([robot.static_torques(q, force) for q in Q])
+        assert np.max(np.abs(one - expected)) <= 1e-12 * np.linalg.norm(force)
+        assert np.array_equal(robot.static_torques_many(Q, force), one)
+        assert np.array_equal(robot.force_torques(Q[0], force), one[0])
+        assert robot.static_torques_many(Q[:0], force).shape == (0, robot.nq)

@@ -45,6 +45,27 @@ class BodyShape:
     length: float
 
 
+@dataclass(frozen=True, eq=False)
+class _PayloadModel:
+    """A copy of a robot's model whose only mass is a 1 kg point at the TCP, its gravity the
+    force on the TCP [N/kg] (``model``, ``data``, and a pool for ``rneaInParallel``)."""
+
+    model: pin.Model
+    data: pin.Data
+    pool: pin.ModelPool
+
+    @classmethod
+    def of(cls, model: pin.Model, tcp_frame: int, force: np.ndarray) -> _PayloadModel:
+        payload = pin.Model(model)
+        for j in range(len(payload.inertias)):
+            payload.inertias[j] = pin.Inertia.Zero()
+        frame = payload.frames[tcp_frame]
+        point = pin.Inertia(1.0, frame.placement.translation, np.zeros((3, 3)))
+        payload.appendBodyToJoint(frame.parentJoint, point, pin.SE3.Identity())
+        payload.gravity.linear = np.asarray(force, dtype=float)
+        return cls(payload, payload.createData(), pin.ModelPool(payload, 1))
+
+
 @contextlib.contextmanager
 def _quiet_stderr() -> Iterator[None]:
     """Silence urdfdom's stderr chatter while Pinocchio parses (errors still raise)."""
@@ -188,14 +209,17 @@ class Robot:
         exerts on the TCP in base axes. ``g(q)`` is the gravity of the module masses under
         ``gravity`` [m/s^2, base frame], or zero when ``gravity`` is None (the paper's test).
         Only magnitudes are compared with limits, so the sign convention is that of holding.
+        A force alone (no moment, no gravity) takes one Pinocchio call
+        (:meth:`force_torques`).
         """
         q = self._q(q)
+        f, n = np.asarray(force, dtype=float), np.asarray(moment, dtype=float)
+        if gravity is None and not n.any():
+            return self.force_torques(q, f)
         J = pin.computeFrameJacobian(
             self.model, self.data, q, self.tcp_frame, pin.LOCAL_WORLD_ALIGNED
         )
-        tau = -(
-            J[:3].T @ np.asarray(force, dtype=float) + J[3:].T @ np.asarray(moment, dtype=float)
-        )
+        tau = -(J[:3].T @ f + J[3:].T @ n)
         if gravity is not None:
             self.model.gravity.linear = np.asarray(gravity, dtype=float)
             tau = tau + pin.computeGeneralizedGravity(self.model, self.data, q)
@@ -211,11 +235,18 @@ class Robot:
     ) -> np.ndarray:
         """:meth:`static_torques` at each configuration of Q (m, nq), shape (m, nq) [N m | N].
 
-        The same formula, in one loop with the wrench converted once (the values are equal
-        to :meth:`static_torques`'s, bit for bit).
+        The same formula, in one loop with the wrench converted once, or for a force alone in
+        one Pinocchio call over all configurations (``rneaInParallel`` on :meth:`_payload`'s
+        model); the values are equal to :meth:`static_torques`'s, bit for bit.
         """
         Q = np.asarray(Q, dtype=float).reshape(-1, self.nq)
         f, n = np.asarray(force, dtype=float), np.asarray(moment, dtype=float)
+        if gravity is None and not n.any():
+            payload = self._payload(f)
+            tau = np.empty((len(Q), self.nq))
+            zero = np.zeros((self.nq, len(Q)), order="F")
+            pin.rneaInParallel(1, payload.pool, Q.T, zero, zero, tau.T)  # g(q), column by column
+            return tau
         model, data, tcp, frame = self.model, self.data, self.tcp_frame, pin.LOCAL_WORLD_ALIGNED
         jacobian = pin.computeFrameJacobian
         J = np.array([jacobian(model, data, q, tcp, frame) for q in Q]).reshape(-1, 6, self.nq)
@@ -225,6 +256,23 @@ class Robot:
             for k, q in enumerate(Q):
                 tau[k] = tau[k] + pin.computeGeneralizedGravity(model, data, q)
         return tau
+
+    def force_torques(self, q: npt.ArrayLike, force: np.ndarray) -> np.ndarray:
+        """:meth:`static_torques` of a force alone, ``-J(q)^T force`` [N m | N], in one
+        Pinocchio call (the generalised gravity of :meth:`_payload`'s model)."""
+        payload = self._payload(force)
+        return pin.computeGeneralizedGravity(payload.model, payload.data, self._q(q))
+
+    def _payload(self, force: np.ndarray) -> _PayloadModel:
+        """The model with 1 kg at the TCP as its only mass, under a uniform field ``force``
+        [N/kg] (kept in :attr:`cache`): its generalised gravity is ``g(q) = -J(q)^T force``, the
+        torques that hold the force at the TCP, one Pinocchio call a configuration."""
+        key = ("payload model", force.tobytes())
+        payload = self.cache.get(key)
+        if payload is None:
+            payload = self.cache[key] = _PayloadModel.of(self.model, self.tcp_frame, force)
+        assert isinstance(payload, _PayloadModel)
+        return payload
 
     def levers(self, q: npt.ArrayLike) -> np.ndarray:
         """|p_tcp - o_i| [m]: the distance from each joint's origin to the TCP, shape (nq,)."""

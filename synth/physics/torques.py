@@ -19,6 +19,7 @@ segment between two configurations within the limits stays within them.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -61,6 +62,12 @@ class Load:
         """The task's payload (``Task.load_base``)."""
         return cls(*task.load_base)
 
+    @cached_property
+    def force_only(self) -> bool:
+        """No moment and no modules' weight: the torques are ``-J^T f`` alone (one Pinocchio
+        call, :meth:`~synth.physics.robot.Robot.force_torques`)."""
+        return self.gravity is None and not np.any(self.moment)
+
     @property
     def key(self) -> tuple[float, ...]:
         """A hashable value of the load (equal loads, equal keys)."""
@@ -76,13 +83,24 @@ class Load:
 
 def holding_torques(robot: Robot, load: Load, q: np.ndarray) -> np.ndarray:
     """Joint torques/forces [N m | N] that hold the load at q (base frame)."""
+    if load.force_only:
+        return robot.force_torques(q, load.force)
     return robot.static_torques(q, load.force, load.moment, gravity=load.gravity)
 
 
 def holds_payload(robot: Robot, load: Load, q: np.ndarray) -> bool:
     """|tau_i| <= tau_max_i for every joint at q (eq. 5's test, relative tolerance 1e-9)."""
-    tau = holding_torques(robot, load, q)
-    return bool(np.all(np.abs(tau) <= robot.effort * (1.0 + LIMIT_RTOL)))
+    tau = holding_torques(robot, load, q).tolist()  # Python floats: quicker for a few joints
+    return all(abs(t) <= limit for t, limit in zip(tau, _limits(robot), strict=True))
+
+
+def _limits(robot: Robot) -> list[float]:
+    """tau_max (1 + LIMIT_RTOL) per joint (kept in ``robot.cache``)."""
+    limits = robot.cache.get("torque limits")
+    if limits is None:
+        limits = robot.cache["torque limits"] = (robot.effort * (1.0 + LIMIT_RTOL)).tolist()
+    assert isinstance(limits, list)
+    return limits
 
 
 def describe_excess(robot: Robot, tau: np.ndarray, where: str) -> str:
