@@ -166,6 +166,19 @@ def _peak(robot: Robot, loads: Sequence[Load], q: np.ndarray) -> float:
     return float(np.max(_ratios(robot, loads, q)))
 
 
+def _peaks(robot: Robot, loads: Sequence[Load], solutions: Sequence[np.ndarray]) -> list[float]:
+    """:func:`_peak` of each solution (the same values, in one batched call per load)."""
+    Q = np.array(solutions).reshape(-1, robot.nq)
+    ratios = [
+        torque_ratio(
+            robot.static_torques_many(Q, load.force, load.moment, gravity=load.gravity),
+            robot.effort,
+        )
+        for load in loads
+    ]
+    return np.max(ratios, axis=(0, 2)).tolist()
+
+
 def _worst_torques(robot: Robot, loads: Sequence[Load], q: np.ndarray) -> np.ndarray:
     """The holding torques at q under the load that needs the largest ratio."""
     taus = [holding_torques(robot, load, q) for load in loads]
@@ -370,7 +383,7 @@ class StaticStage(Stage):
                 solutions = c.solutions[k]
                 assert solutions, "the kinematics stage passes only candidates with solutions"
                 loads = problems[i].goal_loads(k)
-                peaks = [_peak(problems[i].robot, loads, q) for q in solutions]
+                peaks = _peaks(problems[i].robot, loads, solutions)
                 kept[i].append(
                     [q for q, p in zip(solutions, peaks, strict=True) if p <= 1.0 + LIMIT_RTOL]
                 )
