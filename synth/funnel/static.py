@@ -34,6 +34,7 @@ from synth.physics.holding import HoldingBudget, HoldingResult, HoldingTarget, s
 from synth.physics.ik import distinct, joint_variables, pose_rows, seed_rng, solve_from, verify
 from synth.physics.load_floor import beyond_floors
 from synth.physics.minimax import minimise_peak_ratio
+from synth.physics.pair_floor import beyond_pair_floors
 from synth.physics.problem import Problem
 from synth.physics.robot import Robot
 from synth.physics.solutions import chain_of, search_solutions
@@ -310,9 +311,16 @@ def search_holding_many(
     return out
 
 
-def _beyond_floors(overloaded: list[int], problems: list[Problem], goal: int) -> dict[int, str]:
-    """Reasons for the overloaded candidates whose first or second joint cannot hold a load of
-    the goal anywhere there (:mod:`synth.physics.load_floor`, batched), without a search."""
+def _beyond_floors(
+    overloaded: list[int],
+    problems: list[Problem],
+    goal: int,
+    solutions: Sequence[Sequence[np.ndarray]],
+) -> dict[int, str]:
+    """Reasons for the overloaded candidates whose first or second joint, or joints 2 and 3
+    together, cannot hold a load of the goal anywhere there (:mod:`synth.physics.load_floor`,
+    :mod:`synth.physics.pair_floor`, batched), without a search (``solutions``: each
+    candidate's kept ones at the goal)."""
     reasons: dict[int, str] = {}
     if not overloaded:
         return reasons
@@ -335,7 +343,46 @@ def _beyond_floors(overloaded: list[int], problems: list[Problem], goal: int) ->
         for i, robot, hit in zip(open_, robots, hits, strict=True):
             if hit is not None:
                 reasons[i] = _floor_reason(robot, first.called, held, *hit)
+        pair = [
+            i
+            for i in overloaded
+            if i not in reasons and not _holds_joints_2_3(problems[i].robot, load, solutions[i])
+        ]
+        robots = [problems[i].robot for i in pair]
+        floors = beyond_pair_floors(
+            [chain_of(r) for r in robots],
+            [r.effort for r in robots],
+            first.target.position,
+            load.force,
+            load.moment,
+            first.settings.tolerance,
+        )
+        for i, floor in zip(pair, floors, strict=True):
+            if floor is not None:
+                reasons[i] = _pair_reason(first.called, held, floor)
     return reasons
+
+
+def _holds_joints_2_3(robot: Robot, load: Load, solutions: Sequence[np.ndarray]) -> bool:
+    """Whether a solution's joints 2 and 3 both hold the load (then the pair floor, a bound
+    on the larger of their ratios, cannot exceed 1: no need to compute it)."""
+    if robot.nq < 3:
+        return True
+    Q = np.array(solutions).reshape(-1, robot.nq)
+    tau = robot.static_torques_many(Q, load.force, load.moment, gravity=load.gravity)
+    limit = robot.effort[1:3] * (1.0 + LIMIT_RTOL)
+    return bool(np.any(np.all(np.abs(tau[:, 1:3]) <= limit, axis=1)))
+
+
+def _pair_reason(called: str, held: str, floor: float) -> str:
+    digits = 3
+    while digits < 12 and float(f"{floor:.{digits}f}") <= 1.0:
+        digits += 1
+    return (
+        f"static: no configuration at {called} can hold {held}: joint 2 or joint 3 needs at "
+        f"least {floor:.{digits}f} times its limit wherever the chain reaches it within its "
+        "joint limits (a bound over cells of joints 1 and 2's ranges; before any search)"
+    )
 
 
 def _floor_reason(robot: Robot, called: str, held: str, j: int, floor: float) -> str:
@@ -390,7 +437,8 @@ class StaticStage(Stage):
                 margins[i][goal.label] = min(peaks)
                 if not kept[i][k]:
                     overloaded.append(i)
-            for i, reason in _beyond_floors(overloaded, problems, k).items():
+            sets = [c.solutions[k] for c in candidates]
+            for i, reason in _beyond_floors(overloaded, problems, k, sets).items():
                 rejected[i] = reason
             overloaded = [i for i in overloaded if i not in rejected]
             for i, search in zip(
