@@ -28,3 +28,32 @@ def test_holds_payload_is_eq5s_test_on_random_loads(library):
                 assert holds_payload(robot, load, q) == expected
                 seen[expected] += 1
     assert seen[True] and seen[False]
+
+
+def test_check_path_finds_the_first_excess_as_every_sample_would(library):
+    """check_path looks at every COARSE-th sample first; its verdict, reason and ratio equal
+    those from the torques at every sample (the first excess), on random paths and loads."""
+    from synth.physics.path import JointPath, sample_times
+    from synth.physics.torques import check_path, describe_excess, torque_ratio
+
+    rng = np.random.default_rng(33)
+    outcomes = {True: 0, False: 0}
+    for composition in random_compositions(library, 12, seed=34, min_dof=2, max_dof=7):
+        robot = Robot.from_composition(composition)
+        for scale in (20.0, 60.0, 120.0):
+            load = Load(np.array([0.0, 0.0, -scale]), np.zeros(3))
+            a, b = rng.uniform(robot.lower, robot.upper, size=(2, robot.nq))
+            path = JointPath.cubic(a, b)
+            ok, reason, peak = check_path(robot, load, path, 0.004)
+            times = np.union1d(sample_times(0.004), path.breaks)
+            tau = robot.static_torques_many(path.at(times), load.force)
+            over = np.flatnonzero(np.any(np.abs(tau) > robot.effort * (1.0 + LIMIT_RTOL), axis=1))
+            if len(over):
+                k = over[0]
+                assert not ok
+                assert reason == describe_excess(robot, tau[k], f"at t = {times[k]:.3f}")
+                assert peak == float(np.max(torque_ratio(tau[k], robot.effort)))
+            else:
+                assert peak == float(np.max(torque_ratio(tau, robot.effort)))
+            outcomes[bool(len(over))] += 1
+    assert outcomes[True] and outcomes[False]

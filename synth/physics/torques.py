@@ -18,6 +18,7 @@ segment between two configurations within the limits stays within them.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -199,13 +200,51 @@ class TorqueCertifier:
         return ok
 
 
+@functools.lru_cache(maxsize=64)
+def _sample_times(dt: float, breaks: bytes) -> np.ndarray:
+    times = np.union1d(sample_times(dt), np.frombuffer(breaks))
+    times.flags.writeable = False
+    return times
+
+
+def _times(dt: float, breaks: np.ndarray) -> np.ndarray:
+    """The samples of a path: every dt and its breaks (cached: most paths have the same)."""
+    return _sample_times(float(dt), np.ascontiguousarray(breaks, dtype=float).tobytes())
+
+
+COARSE = 8
+""":func:`check_path` evaluates every ``COARSE``-th sample first: an overloaded path is
+usually overloaded over many samples, and then only those before the first coarse excess
+are needed to find the first excess."""
+
+
+def _first_excess(certifier: TorqueCertifier, Q: np.ndarray) -> tuple[np.ndarray, int | None]:
+    """The torques at the samples Q (m, nq) and the first sample that exceeds a limit (None:
+    none), from the coarse samples first (:data:`COARSE`). The torques are per configuration
+    (the same values however the samples are grouped); where a sample exceeds, only the rows
+    up to the first excess are filled in."""
+    tau = np.empty(Q.shape)
+    coarse = np.arange(0, len(Q), COARSE)
+    tau[coarse] = certifier.values(Q[coarse])
+    bad = np.flatnonzero(certifier.violates(tau[coarse]))
+    fine = np.arange(coarse[bad[0]] if len(bad) else len(Q))
+    fine = fine[fine % COARSE != 0]
+    tau[fine] = certifier.values(Q[fine])
+    if not len(bad):
+        over = np.flatnonzero(certifier.violates(tau))
+        return tau, (int(over[0]) if len(over) else None)
+    first = int(coarse[bad[0]])
+    over = np.flatnonzero(certifier.violates(tau[:first]))
+    return tau, (int(over[0]) if len(over) else first)
+
+
 def check_path(robot: Robot, load: Load, path: JointPath, dt: float) -> tuple[bool, str, float]:
     """Limits at every sample of dt; torques under the load certified over the whole path.
 
     Returns:
         (ok, reason, peak sampled torque ratio max |tau_i| / tau_max_i).
     """
-    times = np.union1d(sample_times(dt), path.breaks)
+    times = _times(dt, path.breaks)
     Q = path.at(times)
     outside = (robot.lower - 1e-9 > Q) | (robot.upper + 1e-9 < Q)
     if outside.any():
@@ -219,10 +258,8 @@ def check_path(robot: Robot, load: Load, path: JointPath, dt: float) -> tuple[bo
             np.inf,
         )
     certifier = TorqueCertifier.of(robot, load)
-    tau = certifier.values(Q)
-    over = np.flatnonzero(certifier.violates(tau))
-    if len(over):
-        k = over[0]
+    tau, k = _first_excess(certifier, Q)
+    if k is not None:
         return (
             False,
             describe_excess(robot, tau[k], f"at t = {times[k]:.3f}"),
