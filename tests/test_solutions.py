@@ -95,3 +95,22 @@ def test_an_unreachable_target_gives_none_and_the_best_error(library):
     )
     assert not found.verified
     assert abs(found.best_error - 0.05) < 1e-3
+
+
+def test_solution_pairs_are_sorted_as_by_their_inf_norm_distance():
+    """The vectorised order equals Python's stable sort of the product by the inf-norm (ties,
+    from rounded configurations, keep the product's order)."""
+    import itertools
+
+    from synth.physics.solutions import solution_pairs
+
+    rng = np.random.default_rng(41)
+    for _ in range(100):
+        n = int(rng.integers(2, 8))
+        a = tuple(rng.uniform(-1, 1, (int(rng.integers(1, 9)), n)).round(int(rng.integers(0, 2))))
+        b = tuple(rng.uniform(-1, 1, (int(rng.integers(1, 9)), n)).round(1))
+        expected = sorted(itertools.product(a, b), key=lambda p: float(np.max(np.abs(p[1] - p[0]))))
+        got = solution_pairs(a, b)
+        assert len(got) == len(expected)
+        assert all(x[0] is y[0] and x[1] is y[1] for x, y in zip(got, expected, strict=True))
+    assert solution_pairs((), (np.zeros(3),)) == []

@@ -46,8 +46,8 @@ from synth.physics.workspace import WorkspaceBounds
 
 CELLS = 16
 """Cells per joint at the first level (CELLS x CELLS per target)."""
-LEVELS = 6
-"""Most levels (each splits a remaining cell in four: the last cells are 1/512 of a range)."""
+LEVELS = 7
+"""Most levels (each splits a remaining cell in four: the last cells are 1/1024 of a range)."""
 CAP = 2048
 """Most cells of one target at a level (beyond: no claim)."""
 
@@ -156,10 +156,8 @@ def pair_floors(
             z=bounds.z[:, owner],
             r=bounds.r[:, owner],
             box=bounds.box[..., owner],
-            R_base_joint=bounds.R_base_joint[..., owner],
-            p_base_joint=bounds.p_base_joint[:, owner],
         )
-        reaches = taken.gaps(yc[:, None, :])[0] <= tolerance + move
+        reaches = taken.gaps_in_joint_frame(w[:, None, :])[0] <= tolerance + move
         holds = reaches & (t2 <= limit[0, owner]) & (t3 <= limit[1, owner])
         ratio = np.maximum(t2 / effort[1, owner], t3 / effort[2, owner])
         beyond = reaches & ~holds

@@ -48,11 +48,15 @@ class BodyShape:
 @dataclass(frozen=True, eq=False)
 class _PayloadModel:
     """A copy of a robot's model whose only mass is a 1 kg point at the TCP, its gravity the
-    force on the TCP [N/kg] (``model``, ``data``, and a pool for ``rneaInParallel``)."""
+    force on the TCP [N/kg] (``model``, ``data``, and a pool for ``rneaInParallel``, built
+    when first used)."""
 
     model: pin.Model
     data: pin.Data
-    pool: pin.ModelPool
+
+    @cached_property
+    def pool(self) -> pin.ModelPool:
+        return pin.ModelPool(self.model, 1)
 
     @classmethod
     def of(cls, model: pin.Model, tcp_frame: int, force: np.ndarray) -> _PayloadModel:
@@ -63,7 +67,7 @@ class _PayloadModel:
         point = pin.Inertia(1.0, frame.placement.translation, np.zeros((3, 3)))
         payload.appendBodyToJoint(frame.parentJoint, point, pin.SE3.Identity())
         payload.gravity.linear = np.asarray(force, dtype=float)
-        return cls(payload, payload.createData(), pin.ModelPool(payload, 1))
+        return cls(payload, payload.createData())
 
 
 @contextlib.contextmanager
@@ -243,6 +247,11 @@ class Robot:
         f, n = np.asarray(force, dtype=float), np.asarray(moment, dtype=float)
         if gravity is None and not n.any():
             payload = self._payload(f)
+            if len(Q) <= 16:  # a few: not worth a pool
+                gravity_of = pin.computeGeneralizedGravity
+                return np.array([gravity_of(payload.model, payload.data, q) for q in Q]).reshape(
+                    -1, self.nq
+                )
             tau = np.empty((len(Q), self.nq))
             zero = np.zeros((self.nq, len(Q)), order="F")
             pin.rneaInParallel(1, payload.pool, Q.T, zero, zero, tau.T)  # g(q), column by column

@@ -248,4 +248,8 @@ def solution_pairs(
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """All (start, goal) solution pairs, the closest in joint space (inf-norm) first."""
     pairs = list(itertools.product(q_start, q_goal))
-    return sorted(pairs, key=lambda p: float(np.max(np.abs(p[1] - p[0]))))
+    if not pairs:
+        return []
+    S, G = np.array(q_start), np.array(q_goal)
+    distance = np.max(np.abs(G[None] - S[:, None]), axis=2).ravel()  # in product order
+    return [pairs[k] for k in np.argsort(distance, kind="stable")]

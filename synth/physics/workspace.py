@@ -206,6 +206,10 @@ class WorkspaceBounds:
         """:meth:`gap` at K points per chain, points (3, K, M) in the base frame; (K, M)."""
         R, p = self.R_base_joint, self.p_base_joint
         x = np.einsum("jim,jkm->ikm", R, points) - np.einsum("jim,jm->im", R, p)[:, None]
+        return self.gaps_in_joint_frame(x)
+
+    def gaps_in_joint_frame(self, x: np.ndarray) -> np.ndarray:
+        """:meth:`gaps` at points given in joint 1's frame, x (3, K, M); (K, M)."""
         rho, r = np.hypot(x[0], x[1]), np.sqrt((x * x).sum(axis=0))
 
         def outside(v: np.ndarray, bounds: np.ndarray) -> np.ndarray:
