@@ -57,3 +57,19 @@ def test_check_path_finds_the_first_excess_as_every_sample_would(library):
                 assert peak == float(np.max(torque_ratio(tau, robot.effort)))
             outcomes[bool(len(over))] += 1
     assert outcomes[True] and outcomes[False]
+
+
+def test_the_bound_at_the_chain_length_equals_the_general_bound(library):
+    from synth.physics.torques import TorqueCertifier
+
+    rng = np.random.default_rng(35)
+    for composition in random_compositions(library, 10, seed=36, min_dof=2, max_dof=7):
+        robot = Robot.from_composition(composition)
+        for load in (
+            Load(np.array([0.0, 0.0, -50.0]), np.zeros(3)),
+            Load(np.array([0.0, 3.0, -50.0]), np.array([1.0, 0.0, 2.0]), np.array([0, 0, -9.81])),
+        ):
+            certifier = TorqueCertifier(robot, load)
+            dq = np.abs(rng.normal(size=(40, robot.nq))) * 0.05
+            L = np.broadcast_to(certifier.L, dq.shape)
+            assert np.array_equal(certifier.bound(dq, L, L), certifier._bound_at_length(dq))

@@ -191,13 +191,28 @@ class TorqueCertifier:
         length as every lever, then, where that fails, with the levers at the ends."""
         dq = np.abs(q1 - q0)
         ends = np.abs(tau0) + np.abs(tau1)
-        L = np.broadcast_to(self.L, dq.shape)
-        ok = np.all((ends + self.bound(dq, L, L)) / 2.0 <= self.limit, axis=1)
+        ok = np.all((ends + self._bound_at_length(dq)) / 2.0 <= self.limit, axis=1)
         redo = np.flatnonzero(~ok)
         if len(redo):
-            b = self.bound(dq[redo], self._levers(q0[redo]), self._levers(q1[redo]))
+            if len(redo) <= 8 or self.chain is None:
+                lever0, lever1 = self._levers(q0[redo]), self._levers(q1[redo])
+            else:  # both ends in one batch (the same values, column by column)
+                lever0, lever1 = np.split(self._levers(np.concatenate([q0[redo], q1[redo]])), 2)
+            b = self.bound(dq[redo], lever0, lever1)
             ok[redo] = np.all((ends[redo] + b) / 2.0 <= self.limit, axis=1)
         return ok
+
+    def _bound_at_length(self, dq: np.ndarray) -> np.ndarray:
+        """:meth:`bound` with the chain length as the lever at both ends (then the lever is
+        the chain length: ``min(L + B, L) = L``), the same values with half the work."""
+        A, B = self._moves(dq, self.L)
+        payload = np.where(
+            self.robot.prismatic, self.f * A, self.f * (2.0 * self.L * A + B) + self.n * A
+        )
+        weight = np.where(
+            self.robot.prismatic, self.weight * A, self.weight * (2.0 * self.L * A + B)
+        )
+        return payload + weight
 
 
 @functools.lru_cache(maxsize=64)
