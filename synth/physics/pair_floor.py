@@ -46,9 +46,9 @@ from synth.physics.workspace import WorkspaceBounds
 
 CELLS = 16
 """Cells per joint at the first level (CELLS x CELLS per target)."""
-LEVELS = 7
-"""Most levels (each splits a remaining cell in four: the last cells are 1/1024 of a range)."""
-CAP = 2048
+LEVELS = 8
+"""Most levels (each splits a remaining cell in four: the last cells are 1/2048 of a range)."""
+CAP = 1024
 """Most cells of one target at a level (beyond: no claim)."""
 
 
