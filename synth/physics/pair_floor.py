@@ -64,18 +64,25 @@ def _into(R: np.ndarray, p: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _child(
-    v: np.ndarray, g: np.ndarray, m: np.ndarray, q: np.ndarray, sliding: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Point v, force g and moment m (3, K) of a joint's frame in its child frame at q (K,)."""
+    v: np.ndarray, g: np.ndarray, m: np.ndarray | None, q: np.ndarray, sliding: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Point v, force g and moment m (3, K; None: no moment) of a joint's frame in its child
+    frame at q (K,)."""
     angle = np.where(sliding, 0.0, q)
     v = _turn(v, angle)
     v[2] -= np.where(sliding, q, 0.0)
-    return v, _turn(g, angle), _turn(m, angle)
+    return v, _turn(g, angle), None if m is None else _turn(m, angle)
 
 
-def _torque(y: np.ndarray, g: np.ndarray, m: np.ndarray, sliding: np.ndarray) -> np.ndarray:
+def _torque(y: np.ndarray, g: np.ndarray, m: np.ndarray | None, sliding: np.ndarray) -> np.ndarray:
     """``|z . (y x g) + z . m|`` (revolute) or ``|z . g|`` (prismatic) in a joint's frame."""
-    return np.abs(np.where(sliding, g[2], y[0] * g[1] - y[1] * g[0] + m[2]))
+    turning = y[0] * g[1] - y[1] * g[0]
+    return np.abs(np.where(sliding, g[2], turning if m is None else turning + m[2]))
+
+
+def _rotated(R: np.ndarray, v: np.ndarray | None) -> np.ndarray | None:
+    """``R^T v`` per cell (R (3, 3, K), v (3, K)); None stays None."""
+    return None if v is None else np.einsum("jik,jk->ik", R, v)
 
 
 def _norm(v: np.ndarray) -> np.ndarray:
@@ -128,19 +135,22 @@ def pair_floors(
     )
     best = np.full(M, np.inf)
     open_ = np.ones(M, dtype=bool)
+    twist = bool(np.any(moment))  # without a moment its terms are exact zeros: left out
     for level in range(LEVELS):
         d = half[:, owner] / 2.0**level  # (2, K)
-        y, g, m = _child(x[:, owner], f1[:, owner], n1[:, owner], c[0], sliding[0, owner])
+        y, g, m = _child(
+            x[:, owner], f1[:, owner], n1[:, owner] if twist else None, c[0], sliding[0, owner]
+        )
         R1 = batch.R[1][..., owner]
         y = _into(R1, batch.p[1][:, owner], y)  # p from joint 2's origin, its frame
-        g, m = np.einsum("jik,jk->ik", R1, g), np.einsum("jik,jk->ik", R1, m)
+        g, m = np.einsum("jik,jk->ik", R1, g), _rotated(R1, m)
         t2 = _torque(y, g, m, sliding[1, owner]) - L2[owner] * d[0] - f_abs * tolerance
         Y = _norm(y) + s1[owner] * d[0]
         s2 = np.where(sliding[1, owner], 1.0, Y)
         yc, gc, mc = _child(y, g, m, c[1], sliding[1, owner])
         R2 = batch.R[2][..., owner]
         w = _into(R2, batch.p[2][:, owner], yc)  # p from joint 3's origin, its frame
-        g3, m3 = np.einsum("jik,jk->ik", R2, gc), np.einsum("jik,jk->ik", R2, mc)
+        g3, m3 = np.einsum("jik,jk->ik", R2, gc), _rotated(R2, mc)
         move = s1[owner] * d[0] + s2 * d[1]
         W = _norm(w) + move
         turning = ~sliding[:2, owner]  # (2, K)
