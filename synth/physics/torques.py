@@ -18,7 +18,9 @@ segment between two configurations within the limits stays within them.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -61,6 +63,12 @@ class Load:
         """The task's payload (``Task.load_base``)."""
         return cls(*task.load_base)
 
+    @cached_property
+    def force_only(self) -> bool:
+        """No moment and no modules' weight: the torques are ``-J^T f`` alone (one Pinocchio
+        call, :meth:`~synth.physics.robot.Robot.force_torques`)."""
+        return self.gravity is None and not np.any(self.moment)
+
     @property
     def key(self) -> tuple[float, ...]:
         """A hashable value of the load (equal loads, equal keys)."""
@@ -76,13 +84,24 @@ class Load:
 
 def holding_torques(robot: Robot, load: Load, q: np.ndarray) -> np.ndarray:
     """Joint torques/forces [N m | N] that hold the load at q (base frame)."""
+    if load.force_only:
+        return robot.force_torques(q, load.force)
     return robot.static_torques(q, load.force, load.moment, gravity=load.gravity)
 
 
 def holds_payload(robot: Robot, load: Load, q: np.ndarray) -> bool:
     """|tau_i| <= tau_max_i for every joint at q (eq. 5's test, relative tolerance 1e-9)."""
-    tau = holding_torques(robot, load, q)
-    return bool(np.all(np.abs(tau) <= robot.effort * (1.0 + LIMIT_RTOL)))
+    tau = holding_torques(robot, load, q).tolist()  # Python floats: quicker for a few joints
+    return all(abs(t) <= limit for t, limit in zip(tau, _limits(robot), strict=True))
+
+
+def _limits(robot: Robot) -> list[float]:
+    """tau_max (1 + LIMIT_RTOL) per joint (kept in ``robot.cache``)."""
+    limits = robot.cache.get("torque limits")
+    if limits is None:
+        limits = robot.cache["torque limits"] = (robot.effort * (1.0 + LIMIT_RTOL)).tolist()
+    assert isinstance(limits, list)
+    return limits
 
 
 def describe_excess(robot: Robot, tau: np.ndarray, where: str) -> str:
@@ -172,13 +191,66 @@ class TorqueCertifier:
         length as every lever, then, where that fails, with the levers at the ends."""
         dq = np.abs(q1 - q0)
         ends = np.abs(tau0) + np.abs(tau1)
-        L = np.broadcast_to(self.L, dq.shape)
-        ok = np.all((ends + self.bound(dq, L, L)) / 2.0 <= self.limit, axis=1)
+        ok = np.all((ends + self._bound_at_length(dq)) / 2.0 <= self.limit, axis=1)
         redo = np.flatnonzero(~ok)
         if len(redo):
-            b = self.bound(dq[redo], self._levers(q0[redo]), self._levers(q1[redo]))
+            if len(redo) <= 8 or self.chain is None:
+                lever0, lever1 = self._levers(q0[redo]), self._levers(q1[redo])
+            else:  # both ends in one batch (the same values, column by column)
+                lever0, lever1 = np.split(self._levers(np.concatenate([q0[redo], q1[redo]])), 2)
+            b = self.bound(dq[redo], lever0, lever1)
             ok[redo] = np.all((ends[redo] + b) / 2.0 <= self.limit, axis=1)
         return ok
+
+    def _bound_at_length(self, dq: np.ndarray) -> np.ndarray:
+        """:meth:`bound` with the chain length as the lever at both ends (then the lever is
+        the chain length: ``min(L + B, L) = L``), the same values with half the work."""
+        A, B = self._moves(dq, self.L)
+        payload = np.where(
+            self.robot.prismatic, self.f * A, self.f * (2.0 * self.L * A + B) + self.n * A
+        )
+        weight = np.where(
+            self.robot.prismatic, self.weight * A, self.weight * (2.0 * self.L * A + B)
+        )
+        return payload + weight
+
+
+@functools.lru_cache(maxsize=64)
+def _sample_times(dt: float, breaks: bytes) -> np.ndarray:
+    times = np.union1d(sample_times(dt), np.frombuffer(breaks))
+    times.flags.writeable = False
+    return times
+
+
+def _times(dt: float, breaks: np.ndarray) -> np.ndarray:
+    """The samples of a path: every dt and its breaks (cached: most paths have the same)."""
+    return _sample_times(float(dt), np.ascontiguousarray(breaks, dtype=float).tobytes())
+
+
+COARSE = 8
+""":func:`check_path` evaluates every ``COARSE``-th sample first: an overloaded path is
+usually overloaded over many samples, and then only those before the first coarse excess
+are needed to find the first excess."""
+
+
+def _first_excess(certifier: TorqueCertifier, Q: np.ndarray) -> tuple[np.ndarray, int | None]:
+    """The torques at the samples Q (m, nq) and the first sample that exceeds a limit (None:
+    none), from the coarse samples first (:data:`COARSE`). The torques are per configuration
+    (the same values however the samples are grouped); where a sample exceeds, only the rows
+    up to the first excess are filled in."""
+    tau = np.empty(Q.shape)
+    coarse = np.arange(0, len(Q), COARSE)
+    tau[coarse] = certifier.values(Q[coarse])
+    bad = np.flatnonzero(certifier.violates(tau[coarse]))
+    fine = np.arange(coarse[bad[0]] if len(bad) else len(Q))
+    fine = fine[fine % COARSE != 0]
+    tau[fine] = certifier.values(Q[fine])
+    if not len(bad):
+        over = np.flatnonzero(certifier.violates(tau))
+        return tau, (int(over[0]) if len(over) else None)
+    first = int(coarse[bad[0]])
+    over = np.flatnonzero(certifier.violates(tau[:first]))
+    return tau, (int(over[0]) if len(over) else first)
 
 
 def check_path(robot: Robot, load: Load, path: JointPath, dt: float) -> tuple[bool, str, float]:
@@ -187,7 +259,7 @@ def check_path(robot: Robot, load: Load, path: JointPath, dt: float) -> tuple[bo
     Returns:
         (ok, reason, peak sampled torque ratio max |tau_i| / tau_max_i).
     """
-    times = np.union1d(sample_times(dt), path.breaks)
+    times = _times(dt, path.breaks)
     Q = path.at(times)
     outside = (robot.lower - 1e-9 > Q) | (robot.upper + 1e-9 < Q)
     if outside.any():
@@ -201,10 +273,8 @@ def check_path(robot: Robot, load: Load, path: JointPath, dt: float) -> tuple[bo
             np.inf,
         )
     certifier = TorqueCertifier.of(robot, load)
-    tau = certifier.values(Q)
-    over = np.flatnonzero(certifier.violates(tau))
-    if len(over):
-        k = over[0]
+    tau, k = _first_excess(certifier, Q)
+    if k is not None:
         return (
             False,
             describe_excess(robot, tau[k], f"at t = {times[k]:.3f}"),
