@@ -66,7 +66,10 @@ def test_a_load_placed_at_goal_two_is_not_held_at_goal_three(library):
     assert _through(stages, strong, placed).passed
     rejected = _through(stages, strong, carried)
     assert not rejected.passed and rejected.reason.startswith("static: ")
-    assert "at goal 3 that holds the payload" in rejected.reason
+    # the search or, before it, the joint-pair floor names goal 3
+    assert "at goal 3 that holds the payload" in rejected.reason or (
+        "at goal 3 can hold the payload" in rejected.reason
+    )
     problem = Problem.of(Context().robot(strong.composition), placed)
     # goal 2 holds the load before the place (55 N) and after it (none)
     assert [load.force[2] for load in problem.goal_loads(1)] == [-59.5, 0.0]
