@@ -4,7 +4,9 @@ reference planner with 10x the budget and more IK solutions solve?
 Reads a results folder of ``synth run`` (with the cascade), takes a seeded sample of the
 compositions the obstacles stage rejected, and plans each again with OMPL's planners of the
 cascade, ``--factor`` times the budget, ``--ik-factor`` times the valid start and goal
-configurations wanted, and another seed (an independent run, not a continuation). Every path
+configurations wanted, another seed (an independent run, not a continuation), and without the
+cut in joints 1 and 2 (what it proves impossible is planned for, so a reference that solves
+one would show the proof wrong). Every path
 the reference finds goes through the same fine re-check. Prints the misses with an exact
 one-sided 95 % Clopper-Pearson upper bound on the miss rate, and how many retries stopped at
 the lazy planner's cap of rounds (there the reference had fewer than ``--factor`` times the
@@ -58,6 +60,7 @@ def reference_task(task: Task, factor: int, ik_factor: int) -> Task:
         cascade=planners,
         budget=factor * task.planner.budget,
         goal_samples=ik_factor * task.planner.goal_samples,
+        cut=False,  # the reference plans on what the cut proves: a check of the proofs too
     )
     return replace(task, planner=settings, seed=task.seed + 1)
 

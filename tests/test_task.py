@@ -142,6 +142,7 @@ def test_floor_is_off_unless_the_task_has_one_and_targets_must_be_above_it():
             "payload.module_gravity",
             "true or false",
         ),
+        (("cut = true", 'cut = "yes"'), "planner.cut", "must be true or false"),
     ],
 )
 def test_task_errors_name_the_field(change, field, phrase):

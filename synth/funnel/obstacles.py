@@ -41,6 +41,7 @@ from synth.planning.edges import EdgeChecker
 from synth.planning.goals import ConfigurationSet, configuration_set, fixed_set
 from synth.planning.ompl import LABELS, load_ompl, plan_between
 from synth.planning.rrt import ts_rrt
+from synth.planning.separation import separation
 
 PlannerName = Literal["proposed", "rrt", "cascade"]
 
@@ -391,10 +392,15 @@ class ObstaclesStage(PerCandidateStage):
         sets: list[ConfigurationSet],
         leg: Leg,
     ) -> tuple[PlanResult, dict[str, Any]]:
-        """An OMPL planner from the start set to the goal set (built once per segment). A
-        later segment of a sequence starts where the one before ended; its goal set holds
-        the loads of its goal before and after the goal's change."""
+        """An OMPL planner from the start set to the goal set (built once per segment), unless
+        a cut in joints 1 and 2 shows that no path joins the segment's targets
+        (:mod:`synth.planning.separation`). A later segment of a sequence starts where the
+        one before ended; its goal set holds the loads of its goal before and after the
+        goal's change."""
         k = leg.segment
+        cut = separation(problem, k) if problem.planner.cut else None
+        if cut is not None:  # no planner can join them: the sets are not searched
+            return PlanResult(False, cut.describe(), None), {"separation": cut.to_json()}
         checker = EdgeChecker(problem, k)
         if not sets:
             rng = seed_rng(problem.seed, f"{leg.tag(candidate.name)}:goal sets")

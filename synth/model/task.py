@@ -91,6 +91,8 @@ class PlannerSettings:
         backtrack: Goal sequences: when a segment fails from where the one before ended, that
             one is planned again to another end, up to ``backtrack`` times per segment that
             fails (and ``backtrack * (segments - 1)`` re-plans in all).
+        cut: Before the OMPL planners, try to prove that no motion joins a segment's targets
+            (:mod:`synth.planning.separation`); a proof rejects the composition at once.
     """
 
     method: Planner = "both"
@@ -105,6 +107,7 @@ class PlannerSettings:
     rrt_goal_bias: float = 0.1
     check_factor: int = 10
     backtrack: int = 2
+    cut: bool = True
 
 
 @dataclass(frozen=True)
@@ -678,9 +681,13 @@ class _Parser:
                 "rrt_goal_bias",
                 "check_factor",
                 "backtrack",
+                "cut",
             },
         )
         pd = PlannerSettings()
+        cut = pl.get("cut", pd.cut)
+        if not isinstance(cut, bool):
+            raise self.fail("planner.cut", f"must be true or false, got {_short(cut)}")
         method = pl.get("method", pd.method)
         if not isinstance(method, str) or method not in PLANNERS:
             raise self.fail(
@@ -731,6 +738,7 @@ class _Parser:
                 pl.get("check_factor", pd.check_factor), "planner.check_factor", 1
             ),
             backtrack=self.integer(pl.get("backtrack", pd.backtrack), "planner.backtrack", 0),
+            cut=cut,
         )
         return Task(
             name=name,

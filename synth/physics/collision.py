@@ -52,7 +52,7 @@ from __future__ import annotations
 import math
 import operator
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Literal
 
@@ -293,6 +293,7 @@ class CollisionModel:
         self._own_results = list(self._own_data.distanceResults)
         self._shapes, self._self_pairs = shapes, self_pairs
         self._self_values: np.ndarray | None = None  # refined self values at the last q
+        self._heads: dict[int, tuple[np.ndarray, ChainBatch | None, BatchedShapes | None]] = {}
         self.n_obstacle_pairs = len(obstacle_pairs)
         self.weights = self._sweep_weights()
         self.closed_form = all(o.kind == "sphere" for o in self.obstacles)
@@ -371,6 +372,60 @@ class CollisionModel:
         for k in np.flatnonzero(coal_needed):
             values[k] = self._distances_at(Q[k])
         return values
+
+    def head_values(self, Q: np.ndarray, joints: int) -> tuple[np.ndarray, np.ndarray]:
+        """The values of the body-obstacle pairs whose bodies the first ``joints`` joints
+        alone carry (the base's included), at configurations Q (m, joints) of those joints:
+        (values (m, E) [m], as :meth:`distances` gives them, the pairs' indices in
+        :attr:`pairs` (E,)). Closed forms where :meth:`values_along` has them, Coal (the other
+        joints at 0: they do not move those bodies) at the configurations they do not
+        settle."""
+        Q = np.asarray(Q, dtype=float).reshape(-1, joints)
+        pairs, head, shapes = self._head(joints)
+        full = np.zeros((len(Q), self.robot.nq))
+        full[:, :joints] = Q
+        if head is None or shapes is None:
+            values = np.array([self._distances_at(q)[pairs] for q in full])
+            return values.reshape(-1, len(pairs)), pairs
+        values, coal_needed = shapes.obstacle_values(*head.frames(Q.T))
+        for k in np.flatnonzero(coal_needed):
+            values[k] = self._distances_at(full[k])[pairs]
+        return values, pairs
+
+    def _head(self, joints: int) -> tuple[np.ndarray, ChainBatch | None, BatchedShapes | None]:
+        """(the pairs of :meth:`head_values`, the chain of the first ``joints`` joints and
+        their bodies' shapes for the closed forms, or None twice without them), kept."""
+        if joints not in self._heads:
+            self._heads[joints] = self._head_of(joints)
+        return self._heads[joints]
+
+    def _head_of(self, joints: int) -> tuple[np.ndarray, ChainBatch | None, BatchedShapes | None]:
+        carrier = np.array([g.parentJoint - 1 for g in self._shapes])
+        early = np.flatnonzero(carrier < joints)
+        obstacle_pairs = self.pairs[: self.n_obstacle_pairs]
+        pairs = np.array([k for k, (b, _) in enumerate(obstacle_pairs) if carrier[b] < joints])
+        pairs = pairs.astype(int)
+        if not self.closed_form:
+            return pairs, None, None
+        chain, shapes = self._batched
+        head = ChainBatch(
+            chain.R[: joints + 1],
+            chain.p[: joints + 1],
+            chain.prismatic[:joints],
+            chain.lower[:joints],
+            chain.upper[:joints],
+        )
+        sub = replace(
+            shapes,
+            carrier=shapes.carrier[early],
+            R_local=shapes.R_local[early],
+            p_local=shapes.p_local[early],
+            half=shapes.half[early],
+            radius=shapes.radius[early],
+            sphere=shapes.sphere[early],
+            self_pairs=np.zeros((0, 2), dtype=int),
+        )
+        return pairs, head, sub
 
     def _robot_shapes(self) -> tuple[list[pin.GeometryObject], list[Body]]:
         """The modules' URDF collision cylinders, then the TCP sphere, as geometry objects

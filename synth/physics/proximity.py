@@ -205,6 +205,14 @@ class BatchedShapes:
         s_value = values[s_pair, np.arange(m)]
         return w_value, w_pair, s_value, s_pair, coal | (s_value <= self.refine)
 
+    def obstacle_values(
+        self, rotations: np.ndarray, origins: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(the body-obstacle values (m, B * O), obstacles fastest, and (m,) whether a
+        configuration needs Coal: an obstacle centre inside a cylinder)."""
+        world, coal = self._world(*self.poses(rotations, origins))
+        return world.T, coal
+
     def values(
         self, rotations: np.ndarray, origins: np.ndarray, floor: float | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
