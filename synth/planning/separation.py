@@ -41,7 +41,6 @@ from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.collision import CollisionModel
@@ -143,6 +142,8 @@ class _Cells:
 def _joined(passable: np.ndarray, reach: np.ndarray) -> bool:
     """Whether a component of passable cells (sides and corners) holds a cell that reaches
     each target: passable (side, side), reach (2, side, side) on the finest grid."""
+    from scipy import ndimage  # 0.6 s to import: when first needed (the stage's ``imports``)
+
     labels, _ = ndimage.label(passable, structure=np.ones((3, 3), dtype=int))
     return bool(np.intersect1d(labels[reach[0] & passable], labels[reach[1] & passable]).size)
 
