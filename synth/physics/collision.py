@@ -293,7 +293,7 @@ class CollisionModel:
         self._own_results = list(self._own_data.distanceResults)
         self._shapes, self._self_pairs = shapes, self_pairs
         self._self_values: np.ndarray | None = None  # refined self values at the last q
-        self._heads: dict[int, tuple[np.ndarray, ChainBatch | None, BatchedShapes | None]] = {}
+        self._heads: dict[int, _Head] = {}  # head_values' models, by joint count
         self.n_obstacle_pairs = len(obstacle_pairs)
         self.weights = self._sweep_weights()
         self.closed_form = all(o.kind == "sphere" for o in self.obstacles)
@@ -377,55 +377,18 @@ class CollisionModel:
         """The values of the body-obstacle pairs whose bodies the first ``joints`` joints
         alone carry (the base's included), at configurations Q (m, joints) of those joints:
         (values (m, E) [m], as :meth:`distances` gives them, the pairs' indices in
-        :attr:`pairs` (E,)). Closed forms where :meth:`values_along` has them, Coal (the other
-        joints at 0: they do not move those bodies) at the configurations they do not
-        settle."""
+        :attr:`pairs` (E,)). Closed forms where :meth:`values_along` has them, else Coal on
+        those pairs alone (the other joints at 0: they do not move those bodies)."""
         Q = np.asarray(Q, dtype=float).reshape(-1, joints)
-        pairs, head, shapes = self._head(joints)
-        full = np.zeros((len(Q), self.robot.nq))
-        full[:, :joints] = Q
-        if head is None or shapes is None:
-            values = np.array([self._distances_at(q)[pairs] for q in full])
-            return values.reshape(-1, len(pairs)), pairs
-        values, coal_needed = shapes.obstacle_values(*head.frames(Q.T))
-        for k in np.flatnonzero(coal_needed):
-            values[k] = self._distances_at(full[k])[pairs]
-        return values, pairs
-
-    def _head(self, joints: int) -> tuple[np.ndarray, ChainBatch | None, BatchedShapes | None]:
-        """(the pairs of :meth:`head_values`, the chain of the first ``joints`` joints and
-        their bodies' shapes for the closed forms, or None twice without them), kept."""
-        if joints not in self._heads:
-            self._heads[joints] = self._head_of(joints)
-        return self._heads[joints]
-
-    def _head_of(self, joints: int) -> tuple[np.ndarray, ChainBatch | None, BatchedShapes | None]:
-        carrier = np.array([g.parentJoint - 1 for g in self._shapes])
-        early = np.flatnonzero(carrier < joints)
-        obstacle_pairs = self.pairs[: self.n_obstacle_pairs]
-        pairs = np.array([k for k, (b, _) in enumerate(obstacle_pairs) if carrier[b] < joints])
-        pairs = pairs.astype(int)
-        if not self.closed_form:
-            return pairs, None, None
-        chain, shapes = self._batched
-        head = ChainBatch(
-            chain.R[: joints + 1],
-            chain.p[: joints + 1],
-            chain.prismatic[:joints],
-            chain.lower[:joints],
-            chain.upper[:joints],
-        )
-        sub = replace(
-            shapes,
-            carrier=shapes.carrier[early],
-            R_local=shapes.R_local[early],
-            p_local=shapes.p_local[early],
-            half=shapes.half[early],
-            radius=shapes.radius[early],
-            sphere=shapes.sphere[early],
-            self_pairs=np.zeros((0, 2), dtype=int),
-        )
-        return pairs, head, sub
+        head = self._heads.get(joints)
+        if head is None:
+            head = self._heads[joints] = _Head.of(self, joints)
+        if head.shapes is None or head.chain is None:
+            return head.coal(self.robot, Q), head.pairs
+        values, coal_needed = head.shapes.obstacle_values(*head.chain.frames(Q.T))
+        if coal_needed.any():
+            values[coal_needed] = head.coal(self.robot, Q[coal_needed])
+        return values, head.pairs
 
     def _robot_shapes(self) -> tuple[list[pin.GeometryObject], list[Body]]:
         """The modules' URDF collision cylinders, then the TCP sphere, as geometry objects
@@ -785,3 +748,71 @@ def _enclosing_capsule(shape: pin.GeometryObject) -> pin.GeometryObject:
         shape.placement,
         coal.Capsule(geometry.radius, 2 * geometry.halfLength),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class _Head:
+    """What :meth:`CollisionModel.head_values` needs for the bodies the first ``joints``
+    joints carry: their obstacle pairs (indices into the model's pairs), a Coal geometry
+    model of those pairs alone, and, with the closed forms, those joints' chain and shapes."""
+
+    joints: int
+    pairs: np.ndarray
+    world: pin.GeometryModel
+    data: pin.GeometryData
+    results: list[coal.DistanceResult]
+    chain: ChainBatch | None
+    shapes: BatchedShapes | None
+
+    @classmethod
+    def of(cls, model: CollisionModel, joints: int) -> _Head:
+        shapes = model._shapes
+        carrier = np.array([g.parentJoint - 1 for g in shapes])
+        early = np.flatnonzero(carrier < joints)
+        obstacle_pairs = model.pairs[: model.n_obstacle_pairs]
+        chosen = [k for k, (b, _) in enumerate(obstacle_pairs) if carrier[b] < joints]
+        world = pin.GeometryModel()
+        for b in early:
+            world.addGeometryObject(shapes[b])
+        own = {int(b): i for i, b in enumerate(early)}
+        for j, obstacle in enumerate(model.obstacles):
+            placement = pin.SE3(obstacle.rotation, np.asarray(obstacle.center, dtype=float))
+            world.addGeometryObject(
+                pin.GeometryObject(f"obstacle{j}", 0, 0, placement, obstacle.geometry())
+            )
+        for k in chosen:
+            body, obstacle_index = obstacle_pairs[k]
+            world.addCollisionPair(pin.CollisionPair(own[body], len(early) + obstacle_index))
+        data = pin.GeometryData(world)
+        chain, batched = None, None
+        if model.closed_form:
+            full, every = model._batched
+            chain = ChainBatch(
+                full.R[: joints + 1],
+                full.p[: joints + 1],
+                full.prismatic[:joints],
+                full.lower[:joints],
+                full.upper[:joints],
+            )
+            batched = replace(
+                every,
+                carrier=every.carrier[early],
+                R_local=every.R_local[early],
+                p_local=every.p_local[early],
+                half=every.half[early],
+                radius=every.radius[early],
+                sphere=every.sphere[early],
+                self_pairs=np.zeros((0, 2), dtype=int),
+            )
+        pairs = np.array(chosen, dtype=int)
+        return cls(joints, pairs, world, data, list(data.distanceResults), chain, batched)
+
+    def coal(self, robot: Robot, Q: np.ndarray) -> np.ndarray:
+        """Coal's values of the pairs at configurations Q (m, joints), (m, E)."""
+        q = np.zeros(robot.nq)
+        out = np.empty((len(Q), len(self.pairs)))
+        for k, head in enumerate(Q):
+            q[: self.joints] = head
+            pin.computeDistances(robot.model, robot.data, self.world, self.data, q)
+            out[k] = [r.min_distance for r in self.results]
+        return out

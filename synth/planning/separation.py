@@ -80,14 +80,15 @@ class Separation:
             f"a bound over {self.cells} cells of joints 1 and 2's ranges, the finest "
             f"1/{self.side} of each"
         )
-        for label, count in zip((self.start, self.goal), self.reaching, strict=True):
+        start, goal = _the(self.start), _the(self.goal)
+        for label, count in zip((start, goal), self.reaching, strict=True):
             if count == 0:
                 return (
-                    f"no configuration at the {label} is free: wherever joints 1 and 2 let the "
+                    f"no configuration at {label} is free: wherever joints 1 and 2 let the "
                     f"chain reach it, {what}, whatever the other joints do ({bound})"
                 )
         return (
-            f"no motion joins the {self.start} to the {self.goal}: every way of joints 1 and 2 "
+            f"no motion joins {start} to {goal}: every way of joints 1 and 2 "
             f"from where the chain reaches one to where it reaches the other crosses "
             f"positions where {what}, whatever the other joints do ({bound})"
         )
@@ -99,6 +100,11 @@ class Separation:
             "reaching": list(self.reaching),
             "side": self.side,
         }
+
+
+def _the(label: str) -> str:
+    """'the start', but 'goal 2 (place)'."""
+    return f"the {label}" if label.isalpha() else label
 
 
 @dataclass(frozen=True)
