@@ -51,6 +51,24 @@ def test_payload_test_is_holds_payload(library):
     assert checked[True] > 50 and checked[False] > 50
 
 
+def test_force_torques_of_is_holding_torques_and_all_tests_every_row(library):
+    rng = np.random.default_rng(8)
+    load = Load(np.array([0.0, 0.0, -50.0]), np.zeros(3))
+    for problem in _problems(library, 8, 9):
+        robot = problem.robot
+        Q = rng.uniform(robot.lower, robot.upper, size=(40, robot.nq))
+        torques = robot.force_torques_of(load.force)
+        for q in Q:
+            assert torques(q).tobytes() == holding_torques(robot, load, q).tobytes()
+        # limits between the rows' torques: some blocks hold, some do not, beyond 16 rows too
+        robot.effort = np.median([np.abs(holding_torques(robot, load, q)) for q in Q], axis=0)
+        test = PayloadTest(robot, load)
+        for rows in (Q[:20], Q[20:], Q[:1], Q[:17]):
+            assert test.all(rows) == all(holds_payload(robot, load, q) for q in rows)
+        tau = robot.static_torques_many(Q[:20], load.force)
+        assert tau.tobytes() == np.array([torques(q) for q in Q[:20]]).tobytes()
+
+
 def _fresh_values(model: CollisionModel, q: np.ndarray) -> tuple[float, float]:
     """The closest obstacle and self values at q read through a new model's results."""
     other = CollisionModel(model.robot, model.obstacles)
@@ -122,7 +140,7 @@ def _plain_screen(problem: Problem, a: np.ndarray, b: np.ndarray) -> tuple[bool,
 
 
 def test_a_planner_state_keys_as_its_configuration():
-    from synth.planning.ompl import _key, _values, load_ompl
+    from synth.planning.ompl import _key, _set, _values, load_ompl
 
     base, _, _ = load_ompl()
     rng = np.random.default_rng(4)
@@ -134,6 +152,8 @@ def test_a_planner_state_keys_as_its_configuration():
                 state[i] = float(v)
             assert _key(n)(state) == _values(state, n).tobytes() == q.tobytes()
             assert np.array_equal(np.frombuffer(_key(n)(state)), q)
+            other = _set(base.RealVectorStateSpace(n).allocState(), q)
+            assert _key(n)(other) == q.tobytes()
 
 
 def test_merge_keeps_what_the_pairwise_test_keeps():

@@ -8,8 +8,9 @@ Joint positions ``q`` are in [rad] for revolute and [m] for prismatic joints, ba
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -53,6 +54,11 @@ class _PayloadModel:
 
     model: pin.Model
     data: pin.Data
+
+    @property
+    def pair(self) -> tuple[pin.Model, pin.Data]:
+        """(model, data), the arguments of its Pinocchio calls."""
+        return self.model, self.data
 
     @cached_property
     def pool(self) -> pin.ModelPool:
@@ -302,6 +308,11 @@ class Robot:
         Pinocchio call (the generalised gravity of :meth:`_payload`'s model)."""
         payload = self._payload(force)
         return pin.computeGeneralizedGravity(payload.model, payload.data, self._q(q))
+
+    def force_torques_of(self, force: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        """:meth:`force_torques` of one force as a function of q (nq,) float64 alone (the
+        same Pinocchio call, bit for bit, without the lookups and checks: for many calls)."""
+        return functools.partial(pin.computeGeneralizedGravity, *self._payload(force).pair)
 
     def _payload(self, force: np.ndarray) -> _PayloadModel:
         """The model with 1 kg at the TCP as its only mass, under a uniform field ``force``

@@ -17,8 +17,10 @@ from __future__ import annotations
 
 import functools
 import math
+import operator
 import re
 from collections import Counter
+from collections.abc import Callable
 
 import numpy as np
 
@@ -55,15 +57,23 @@ class PayloadTest:
         self.robot, self.load = robot, load
         self._limit = robot.effort * (1.0 + LIMIT_RTOL)
         self._limits = self._limit.tolist()
+        self._torques: Callable[[np.ndarray], np.ndarray] = (
+            robot.force_torques_of(load.force)
+            if load.force_only
+            else functools.partial(holding_torques, robot, load)
+        )
 
     def __call__(self, q: np.ndarray) -> bool:
-        """|tau_i| <= tau_max_i for every joint at q (nq,), compared as Python floats
+        """|tau_i| <= tau_max_i for every joint at q (nq,) float64, compared as Python floats
         (quicker than numpy for a few joints)."""
-        tau = holding_torques(self.robot, self.load, q).tolist()
-        return all(abs(t) <= limit for t, limit in zip(tau, self._limits, strict=True))
+        return all(map(operator.le, map(abs, self._torques(q).tolist()), self._limits))
 
     def all(self, Q: np.ndarray) -> bool:
-        """The test at every configuration of Q (m, nq), the torques compared at once."""
+        """The test at every configuration of Q (m, nq) float64, in order, until one fails
+        (the torques of a force alone one configuration at a time: ``static_torques_many``'s
+        values, bit for bit; other loads' at once)."""
+        if self.load.force_only:
+            return all(map(self, Q))
         load = self.load
         tau = self.robot.static_torques_many(Q, load.force, load.moment, gravity=load.gravity)
         return bool((np.abs(tau) <= self._limit).all())

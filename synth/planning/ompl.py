@@ -99,8 +99,8 @@ def _key(n: int) -> Callable[[Any], bytes]:
 
 
 def _set(state: Any, q: np.ndarray) -> Any:
-    for i, v in enumerate(q):
-        state[i] = float(v)
+    for i, v in enumerate(q.tolist()):  # Python floats: float(q[i]), read at once
+        state[i] = v
     return state
 
 
