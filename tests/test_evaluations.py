@@ -171,6 +171,26 @@ def test_merge_keeps_what_the_pairwise_test_keeps():
         assert len(merged) == len(plain) and all(m is p for m, p in zip(merged, plain, strict=True))
 
 
+def test_distinct_answers_as_the_test_on_every_row():
+    from synth.physics.solutions import Distinct
+
+    rng = np.random.default_rng(12)
+    for nq in (1, 2, 3, 6):
+        for separation in (1e-3, 0.25):
+            # a coarse grid of steps of the separation, around 0 and far from it, and jitter
+            # of a few ulps: many pairs at exactly the separation or just beyond it
+            grid = rng.integers(-3, 4, size=(400, nq)) * separation + rng.choice([0.0, 5.0])
+            jitter = rng.choice([0.0, 1e-15, -1e-15, 1e-9], size=grid.shape)
+            Q = np.vstack([grid, grid + jitter, rng.normal(size=(100, nq))])
+            seen, rows = Distinct(nq, separation), []
+            for q in Q:
+                plain = not rows or np.min(np.max(np.abs(np.array(rows) - q), axis=1)) > separation
+                assert seen.add(q) == plain
+                if plain:
+                    rows.append(q)
+            assert 10 < len(rows) < len(Q)
+
+
 def test_the_smallest_norm_is_the_root_of_the_smallest_sum_of_squares():
     rng = np.random.default_rng(6)
     for _ in range(200):

@@ -25,6 +25,7 @@ composition), so the same call returns the same set.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -33,7 +34,13 @@ import numpy.typing as npt
 
 from synth.model.targets import IKSettings, Target
 from synth.physics.chain import ChainBatch, ChainSpec
-from synth.physics.ik import draw_seeds, joint_variables, solve_batch, solve_batch_pose, verify
+from synth.physics.ik import (
+    draw_seeds,
+    joint_variables,
+    solve_batch,
+    solve_batch_pose,
+    verify_many,
+)
 from synth.physics.robot import Robot
 
 Accept = Callable[[np.ndarray], bool]
@@ -62,6 +69,11 @@ class SolutionSearch:
     def verified(self) -> tuple[np.ndarray, ...]:
         """Every distinct verified solution, accepted first."""
         return self.accepted + self.rejected
+
+
+VERIFY_BLOCK = 16
+"""Distinct solutions verified at once (:func:`synth.physics.ik.verify_many`; a search that
+stops at its ``count``-th accepted verifies at most this many more than it needs)."""
 
 
 def chain_of(robot: Robot) -> ChainSpec:
@@ -117,19 +129,21 @@ def search_solutions(
     random = draw_seeds(robot.lower, robot.upper, seeds, rng) if seeds > 0 else np.empty((0, 0))
     q0 = np.array(first + list(random)).reshape(-1, robot.nq)
     tried, best_error = 0, np.inf
-    seen = _Seen(robot.nq, separation)
+    seen = Distinct(robot.nq, separation)
     for round_ in range(rounds + 1):
         if len(q0) == 0:
             break
         candidates, error = _project(robot, chain, target, settings, q0)
         tried += len(q0)
         best_error = min(best_error, error)
-        for q in candidates:
-            if not seen.add(q) or not verify(robot, target, q, settings)[0]:
-                continue
-            (accepted if accept is None or accept(q) else rejected).append(q)
-            if len(accepted) >= count:
-                return SolutionSearch(tuple(accepted), tuple(rejected), tried, 0.0)
+        fresh = [q for q in candidates if seen.add(q)]
+        for start in range(0, len(fresh), VERIFY_BLOCK):
+            block = fresh[start : start + VERIFY_BLOCK]
+            verified = verify_many(robot, target, np.array(block), settings).tolist()
+            for q in itertools.compress(block, verified):
+                (accepted if accept is None or accept(q) else rejected).append(q)
+                if len(accepted) >= count:
+                    return SolutionSearch(tuple(accepted), tuple(rejected), tried, 0.0)
         if round_ == rounds:
             break
         origins = accepted + rejected
@@ -171,24 +185,49 @@ def sample_solutions(
     return list(found.accepted)
 
 
-class _Seen:
-    """The configurations seen so far, for a vectorised :func:`synth.physics.ik.distinct`."""
+class Distinct:
+    """The configurations seen so far, for a quick :func:`synth.physics.ik.distinct`: a
+    configuration is within ``separation`` (inf-norm) of one seen when ``np.max(np.abs(seen
+    - q), axis=1)`` is at most it for some row (the vectorised test), and only the rows of
+    the neighbouring cells of a grid on the first two coordinates are tested (cells
+    2 x ``separation`` wide: every row within ``separation`` of q lies in one of the 9
+    around q's, so the answer is the test's on all rows; finite configurations)."""
 
     def __init__(self, nq: int, separation: float):
         self._q = np.empty((64, nq))
         self._count = 0
         self._separation = separation
+        self._width = 2.0 * separation
+        self._cells: dict[tuple[int, ...], list[int]] = {}
+        self._around = list(itertools.product((-1, 0, 1), repeat=min(2, nq)))
+
+    def _cell(self, q: np.ndarray) -> tuple[int, ...]:
+        return tuple(math.floor(v / self._width) for v in q[:2].tolist())
 
     def add(self, q: np.ndarray) -> bool:
         """Record q; False when it is within ``separation`` (inf-norm) of one seen before."""
-        seen = self._q[: self._count]
-        if self._count and np.min(np.max(np.abs(seen - q), axis=1)) <= self._separation:
+        cell = self._cell(q)
+        cells = self._cells
+        near = [
+            i
+            for offset in self._around
+            for i in cells.get(tuple(c + d for c, d in zip(cell, offset, strict=True)), ())
+        ]
+        if near and np.min(np.max(np.abs(self._q[near] - q), axis=1)) <= self._separation:
             return False
+        self._put(q, cell)
+        return True
+
+    def put(self, q: np.ndarray) -> None:
+        """Record q without the test."""
+        self._put(q, self._cell(q))
+
+    def _put(self, q: np.ndarray, cell: tuple[int, ...]) -> None:
         if self._count == len(self._q):
             self._q = np.concatenate([self._q, np.empty_like(self._q)])
         self._q[self._count] = q
+        self._cells.setdefault(cell, []).append(self._count)
         self._count += 1
-        return True
 
 
 def _project(

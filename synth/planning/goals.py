@@ -27,7 +27,7 @@ from synth.physics.chain import ChainBatch
 from synth.physics.holding import null_walks
 from synth.physics.ik import solve_batch, verify
 from synth.physics.problem import Goal
-from synth.physics.solutions import chain_of, search_solutions
+from synth.physics.solutions import Distinct, chain_of, search_solutions
 from synth.planning.edges import EdgeChecker
 
 POOL = 4
@@ -284,12 +284,8 @@ def _merge(
     out = list(first)
     if not more:
         return out
-    kept = np.empty((len(out) + len(more), len(more[0])))  # the rows of out, as it grows
-    if out:
-        kept[: len(out)] = out
-    for q in more:
-        n = len(out)
-        if not n or np.abs(kept[:n] - q).max(axis=1).min() > separation:
-            kept[n] = q
-            out.append(q)
+    kept = Distinct(len(more[0]), separation)
+    for q in out:
+        kept.put(q)
+    out.extend(q for q in more if kept.add(q))
     return out
