@@ -243,6 +243,41 @@ def test_lazy_planning_replans_around_an_edge_the_certificate_rejects(library):
     assert checker.refused not in edges
 
 
+def test_goal_distances_kept_between_rounds_change_no_plan(library, monkeypatch):
+    """The goal set's distances kept from one lazy round to the next: the same plan as
+    with the distances computed afresh in each round."""
+    from synth.planning import ompl
+
+    robot, _, _ = _scene(library, [])
+    robot, task, _ = _scene(library, [_post(robot)])
+    collisions = Problem.of(robot, task).collisions
+
+    class Refusing(EdgeChecker):
+        """Refuses (as if uncertified) the first two edges ever certified."""
+
+        refused = 0
+
+        def _check(self, segment: JointPath) -> bool:
+            self.refused += 1
+            return self.refused > 2 and super()._check(segment)
+
+    def plan() -> tuple[bytes, int, int]:
+        checker = Refusing(Problem.of(robot, task).with_collisions(collisions))
+        rng = np.random.default_rng(5)
+        starts = configuration_set(checker, checker.problem.start, (Q_START,), rng).valid
+        goals = configuration_set(checker, checker.problem.goal, (Q_GOAL,), rng).valid
+        out = plan_between(
+            checker, list(starts), list(goals), planner="rrtconnect", budget=20000, seed=7
+        )
+        assert out.result.ok and out.result.path is not None
+        return out.result.path.waypoints.tobytes(), out.planning, out.rounds
+
+    kept = plan()
+    solve = ompl._solve
+    monkeypatch.setattr(ompl, "_solve", lambda *a: solve(*a[:6]))  # distances afresh
+    assert plan() == kept and kept[2] >= 2
+
+
 def test_screen_checks_the_end_states(library):
     """RRTConnect's start tree leaves the validity of its new state to the motion check: an
     edge to a colliding state fails the screen on that state, before its samples."""

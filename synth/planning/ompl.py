@@ -137,9 +137,10 @@ def plan_between(
     limit = spent_before + budget
     states: list[np.ndarray] = []
     rounds = 0
+    distances: dict[bytes, float] = {}  # the goal set's distances, kept between the rounds
     while checker.evaluations < limit and rounds < MAX_ROUNDS:
         rounds += 1
-        found = _solve(checker, starts, goals, planner, limit, seed)
+        found = _solve(checker, starts, goals, planner, limit, seed, distances)
         if found is None:
             break
         # every edge of the path certified, so that all that fail are marked in one round
@@ -180,9 +181,11 @@ def _solve(
     planner: OMPLPlanner,
     limit: int,
     seed: int,
+    distances: dict[bytes, float] | None = None,
 ) -> list[np.ndarray] | None:
     """One OMPL solve on screened edges until the checker's evaluations reach ``limit``:
-    the states of the path found, or None."""
+    the states of the path found, or None. ``distances`` keeps the goal set's distance of
+    each state (by its key) from one solve to the next of the same goal set."""
     ob, og, ou = load_ompl()
     robot = checker.robot
     n = robot.nq
@@ -205,10 +208,12 @@ def _solve(
     class GoalSet(ob.GoalSampleableRegion):  # type: ignore[name-defined]
         """The goal configurations, sampled in turn; satisfied on (numerically) one of them."""
 
-        def __init__(self, si: Any, configurations: np.ndarray):
+        def __init__(self, si: Any, configurations: np.ndarray, known: dict[bytes, float]):
             super().__init__(si)
             self.configurations = configurations
-            self.exact = {q.tobytes() for q in configurations}
+            self.known = known
+            for q in configurations:
+                known[q.tobytes()] = 0.0
             self.next = 0
             self.setThreshold(1e-9)
 
@@ -224,16 +229,17 @@ def _solve(
             them, else the square root of the smallest sum of squares (the value of
             ``min(norm(C - q, axis=1))``, which takes the square root of each sum)."""
             q = key(state)
-            if q in self.exact:
-                return 0.0
-            d = self.configurations - np.frombuffer(q)
-            return float(np.sqrt(np.add.reduce(d * d, axis=1).min()))
+            known = self.known.get(q)
+            if known is None:
+                d = self.configurations - np.frombuffer(q)
+                known = self.known[q] = float(np.sqrt(np.add.reduce(d * d, axis=1).min()))
+            return known
 
     motions = Motions(si)
     si.setMotionValidator(motions)
     for q in starts:
         setup.addStartState(_set(space.allocState(), q))
-    goal = GoalSet(si, np.array(goals))
+    goal = GoalSet(si, np.array(goals), {} if distances is None else distances)
     setup.setGoal(goal)
     chosen = og.RRTConnect(si) if planner == "rrtconnect" else og.BITstar(si)
     setup.setPlanner(chosen)
