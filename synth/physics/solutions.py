@@ -186,48 +186,36 @@ def sample_solutions(
 
 
 class Distinct:
-    """The configurations seen so far, for a quick :func:`synth.physics.ik.distinct`: a
-    configuration is within ``separation`` (inf-norm) of one seen when ``np.max(np.abs(seen
-    - q), axis=1)`` is at most it for some row (the vectorised test), and only the rows of
-    the neighbouring cells of a grid on the first two coordinates are tested (cells
-    2 x ``separation`` wide: every row within ``separation`` of q lies in one of the 9
-    around q's, so the answer is the test's on all rows; finite configurations)."""
+    """The configurations seen so far, for a quick :func:`synth.physics.ik.distinct`.
+
+    A configuration is within ``separation`` of one seen when every joint differs from that
+    one's by at most ``separation`` (``np.max(np.abs(seen - q), axis=1) <= separation`` for
+    some row, the same differences in Python floats). Only the configurations of three
+    cells of a grid on the first joint are compared: cells 2 x ``separation`` wide, q's and
+    its two neighbours, where every one within ``separation`` of q lies (finite values).
+    """
 
     def __init__(self, nq: int, separation: float):
-        self._q = np.empty((64, nq))
-        self._count = 0
         self._separation = separation
         self._width = 2.0 * separation
-        self._cells: dict[tuple[int, ...], list[int]] = {}
-        self._around = list(itertools.product((-1, 0, 1), repeat=min(2, nq)))
-
-    def _cell(self, q: np.ndarray) -> tuple[int, ...]:
-        return tuple(math.floor(v / self._width) for v in q[:2].tolist())
+        self._cells: dict[int, list[list[float]]] = {}
 
     def add(self, q: np.ndarray) -> bool:
-        """Record q; False when it is within ``separation`` (inf-norm) of one seen before."""
-        cell = self._cell(q)
-        cells = self._cells
-        near = [
-            i
-            for offset in self._around
-            for i in cells.get(tuple(c + d for c, d in zip(cell, offset, strict=True)), ())
-        ]
-        if near and np.min(np.max(np.abs(self._q[near] - q), axis=1)) <= self._separation:
-            return False
-        self._put(q, cell)
+        """Record q (nq,); False when it is within ``separation`` of one seen before."""
+        values = q.tolist()
+        cell = math.floor(values[0] / self._width)
+        get, separation = self._cells.get, self._separation
+        for near in (get(cell - 1, ()), get(cell, ()), get(cell + 1, ())):
+            for row in near:
+                if all(abs(a - b) <= separation for a, b in zip(row, values, strict=True)):
+                    return False
+        self._cells.setdefault(cell, []).append(values)
         return True
 
     def put(self, q: np.ndarray) -> None:
         """Record q without the test."""
-        self._put(q, self._cell(q))
-
-    def _put(self, q: np.ndarray, cell: tuple[int, ...]) -> None:
-        if self._count == len(self._q):
-            self._q = np.concatenate([self._q, np.empty_like(self._q)])
-        self._q[self._count] = q
-        self._cells.setdefault(cell, []).append(self._count)
-        self._count += 1
+        values = q.tolist()
+        self._cells.setdefault(math.floor(values[0] / self._width), []).append(values)
 
 
 def _project(
