@@ -181,7 +181,11 @@ def test_distinct_answers_as_the_test_on_every_row():
             # of a few ulps: many pairs at exactly the separation or just beyond it
             grid = rng.integers(-3, 4, size=(400, nq)) * separation + rng.choice([0.0, 5.0])
             jitter = rng.choice([0.0, 1e-15, -1e-15, 1e-9], size=grid.shape)
-            Q = np.vstack([grid, grid + jitter, rng.normal(size=(100, nq))])
+            # and sparse cells (a few rows compared), with neighbours one separation away
+            base = rng.integers(-2, 3, size=(60, nq)) * 0.5
+            base[:, 0] = np.arange(60) * 10 * separation
+            step = rng.choice([-1.0, 0.0, 1.0], size=base.shape) * separation
+            Q = np.vstack([grid, grid + jitter, rng.normal(size=(100, nq)), base, base + step])
             seen, rows = Distinct(nq, separation), []
             for q in Q:
                 plain = not rows or np.min(np.max(np.abs(np.array(rows) - q), axis=1)) > separation

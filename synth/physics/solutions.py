@@ -190,32 +190,52 @@ class Distinct:
 
     A configuration is within ``separation`` of one seen when every joint differs from that
     one's by at most ``separation`` (``np.max(np.abs(seen - q), axis=1) <= separation`` for
-    some row, the same differences in Python floats). Only the configurations of three
-    cells of a grid on the first joint are compared: cells 2 x ``separation`` wide, q's and
-    its two neighbours, where every one within ``separation`` of q lies (finite values).
+    some row; the same differences in Python floats where few rows are compared). Only the
+    configurations of three cells of a grid on the first joint are compared: cells
+    2 x ``separation`` wide, q's and its two neighbours, where every one within
+    ``separation`` of q lies (finite values).
     """
 
+    FEW = 16
+    """At most this many rows to compare: compared in Python floats, else with numpy."""
+
     def __init__(self, nq: int, separation: float):
+        self._q = np.empty((64, nq))
+        self._rows: list[list[float]] = []
         self._separation = separation
         self._width = 2.0 * separation
-        self._cells: dict[int, list[list[float]]] = {}
+        self._cells: dict[int, list[int]] = {}
 
     def add(self, q: np.ndarray) -> bool:
         """Record q (nq,); False when it is within ``separation`` of one seen before."""
         values = q.tolist()
         cell = math.floor(values[0] / self._width)
         get, separation = self._cells.get, self._separation
-        for near in (get(cell - 1, ()), get(cell, ()), get(cell + 1, ())):
-            for row in near:
-                if all(abs(a - b) <= separation for a, b in zip(row, values, strict=True)):
+        near = [*get(cell - 1, ()), *get(cell, ()), *get(cell + 1, ())]
+        if len(near) > self.FEW:
+            if np.min(np.max(np.abs(self._q[near] - q), axis=1)) <= separation:
+                return False
+        else:
+            for i in near:
+                if all(
+                    abs(a - b) <= separation for a, b in zip(self._rows[i], values, strict=True)
+                ):
                     return False
-        self._cells.setdefault(cell, []).append(values)
+        self._put(q, values, cell)
         return True
 
     def put(self, q: np.ndarray) -> None:
         """Record q without the test."""
         values = q.tolist()
-        self._cells.setdefault(math.floor(values[0] / self._width), []).append(values)
+        self._put(q, values, math.floor(values[0] / self._width))
+
+    def _put(self, q: np.ndarray, values: list[float], cell: int) -> None:
+        n = len(self._rows)
+        if n == len(self._q):
+            self._q = np.concatenate([self._q, np.empty_like(self._q)])
+        self._q[n] = q
+        self._rows.append(values)
+        self._cells.setdefault(cell, []).append(n)
 
 
 def _project(
