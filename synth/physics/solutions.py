@@ -11,7 +11,7 @@ sampler here:
    projects the step back onto the target with the same IK, in rounds (a redundant arm's
    self-motion manifold is covered by these walks, not only by the random seeds);
 3. keeps a solution only when it differs from every one seen before (as
-   :func:`synth.physics.ik.distinct`, vectorised), Pinocchio's FK on the composition's URDF
+   :func:`synth.physics.ik.distinct`, on a grid: :class:`Distinct`), Pinocchio's FK on the URDF
    confirms it (:func:`synth.physics.ik.verify`: error within the tolerance, within the joint
    limits) and it passes the caller's ``accept`` predicate (collision-free, payload held, ...).
 
