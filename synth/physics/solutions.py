@@ -11,7 +11,7 @@ sampler here:
    projects the step back onto the target with the same IK, in rounds (a redundant arm's
    self-motion manifold is covered by these walks, not only by the random seeds);
 3. keeps a solution only when it differs from every one seen before (as
-   :func:`synth.physics.ik.distinct`, vectorised), Pinocchio's FK on the composition's URDF
+   :func:`synth.physics.ik.distinct`, on a grid: :class:`Distinct`), Pinocchio's FK on the URDF
    confirms it (:func:`synth.physics.ik.verify`: error within the tolerance, within the joint
    limits) and it passes the caller's ``accept`` predicate (collision-free, payload held, ...).
 
@@ -25,6 +25,7 @@ composition), so the same call returns the same set.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -33,7 +34,13 @@ import numpy.typing as npt
 
 from synth.model.targets import IKSettings, Target
 from synth.physics.chain import ChainBatch, ChainSpec
-from synth.physics.ik import draw_seeds, joint_variables, solve_batch, solve_batch_pose, verify
+from synth.physics.ik import (
+    draw_seeds,
+    joint_variables,
+    solve_batch,
+    solve_batch_pose,
+    verify_many,
+)
 from synth.physics.robot import Robot
 
 Accept = Callable[[np.ndarray], bool]
@@ -62,6 +69,11 @@ class SolutionSearch:
     def verified(self) -> tuple[np.ndarray, ...]:
         """Every distinct verified solution, accepted first."""
         return self.accepted + self.rejected
+
+
+VERIFY_BLOCK = 16
+"""Distinct solutions verified at once (:func:`synth.physics.ik.verify_many`; a search that
+stops at its ``count``-th accepted verifies at most this many more than it needs)."""
 
 
 def chain_of(robot: Robot) -> ChainSpec:
@@ -117,19 +129,21 @@ def search_solutions(
     random = draw_seeds(robot.lower, robot.upper, seeds, rng) if seeds > 0 else np.empty((0, 0))
     q0 = np.array(first + list(random)).reshape(-1, robot.nq)
     tried, best_error = 0, np.inf
-    seen = _Seen(robot.nq, separation)
+    seen = Distinct(robot.nq, separation)
     for round_ in range(rounds + 1):
         if len(q0) == 0:
             break
         candidates, error = _project(robot, chain, target, settings, q0)
         tried += len(q0)
         best_error = min(best_error, error)
-        for q in candidates:
-            if not seen.add(q) or not verify(robot, target, q, settings)[0]:
-                continue
-            (accepted if accept is None or accept(q) else rejected).append(q)
-            if len(accepted) >= count:
-                return SolutionSearch(tuple(accepted), tuple(rejected), tried, 0.0)
+        fresh = [q for q in candidates if seen.add(q)]
+        for start in range(0, len(fresh), VERIFY_BLOCK):
+            block = fresh[start : start + VERIFY_BLOCK]
+            verified = verify_many(robot, target, np.array(block), settings).tolist()
+            for q in itertools.compress(block, verified):
+                (accepted if accept is None or accept(q) else rejected).append(q)
+                if len(accepted) >= count:
+                    return SolutionSearch(tuple(accepted), tuple(rejected), tried, 0.0)
         if round_ == rounds:
             break
         origins = accepted + rejected
@@ -171,24 +185,57 @@ def sample_solutions(
     return list(found.accepted)
 
 
-class _Seen:
-    """The configurations seen so far, for a vectorised :func:`synth.physics.ik.distinct`."""
+class Distinct:
+    """The configurations seen so far, for a quick :func:`synth.physics.ik.distinct`.
+
+    A configuration is within ``separation`` of one seen when every joint differs from that
+    one's by at most ``separation`` (``np.max(np.abs(seen - q), axis=1) <= separation`` for
+    some row; the same differences in Python floats where few rows are compared). Only the
+    configurations of three cells of a grid on the first joint are compared: cells
+    2 x ``separation`` wide, q's and its two neighbours, where every one within
+    ``separation`` of q lies (finite values).
+    """
+
+    FEW = 16
+    """At most this many rows to compare: compared in Python floats, else with numpy."""
 
     def __init__(self, nq: int, separation: float):
         self._q = np.empty((64, nq))
-        self._count = 0
+        self._rows: list[list[float]] = []
         self._separation = separation
+        self._width = 2.0 * separation
+        self._cells: dict[int, list[int]] = {}
 
     def add(self, q: np.ndarray) -> bool:
-        """Record q; False when it is within ``separation`` (inf-norm) of one seen before."""
-        seen = self._q[: self._count]
-        if self._count and np.min(np.max(np.abs(seen - q), axis=1)) <= self._separation:
-            return False
-        if self._count == len(self._q):
-            self._q = np.concatenate([self._q, np.empty_like(self._q)])
-        self._q[self._count] = q
-        self._count += 1
+        """Record q (nq,); False when it is within ``separation`` of one seen before."""
+        values = q.tolist()
+        cell = math.floor(values[0] / self._width)
+        get, separation = self._cells.get, self._separation
+        near = [*get(cell - 1, ()), *get(cell, ()), *get(cell + 1, ())]
+        if len(near) > self.FEW:
+            if np.min(np.max(np.abs(self._q[near] - q), axis=1)) <= separation:
+                return False
+        else:
+            for i in near:
+                if all(
+                    abs(a - b) <= separation for a, b in zip(self._rows[i], values, strict=True)
+                ):
+                    return False
+        self._put(q, values, cell)
         return True
+
+    def put(self, q: np.ndarray) -> None:
+        """Record q without the test."""
+        values = q.tolist()
+        self._put(q, values, math.floor(values[0] / self._width))
+
+    def _put(self, q: np.ndarray, values: list[float], cell: int) -> None:
+        n = len(self._rows)
+        if n == len(self._q):
+            self._q = np.concatenate([self._q, np.empty_like(self._q)])
+        self._q[n] = q
+        self._rows.append(values)
+        self._cells.setdefault(cell, []).append(n)
 
 
 def _project(
