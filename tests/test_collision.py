@@ -186,6 +186,52 @@ def test_closest_along_is_the_smallest_pair_value(library):
         assert np.allclose(model.closest_along(Q), expected, atol=1e-9)
 
 
+def test_clearances_along_again_returns_the_kept_result(library, monkeypatch):
+    """The same configurations again: the kept result, the same bits as computing anew,
+    as copies; kept only when the closed forms gave it alone (no Coal call) and without
+    ``overall``."""
+    task = Task.default()
+    rng = np.random.default_rng(43)
+    kept = computed = 0
+    calls: list[int] = []
+    clearances = CollisionModel.clearances
+
+    def spy(self: CollisionModel, q: np.ndarray) -> tuple[float, int, float, int]:
+        calls.append(1)
+        return clearances(self, q)
+
+    for composition in random_compositions(library, 8, seed=44, min_dof=3, max_dof=7):
+        model = Problem.of(Robot.from_composition(composition), task).collisions
+        robot = model.robot
+        middle = 0.5 * (robot.lower + robot.upper)
+        for scale in (1.0, 0.2):
+            ends = middle + scale * rng.uniform(-0.5, 0.5, (2, robot.nq)) * (
+                robot.upper - robot.lower
+            )
+            path = JointPath.cubic(ends[0], ends[1])
+            Q = path.at(sample_times(0.004))
+            first = model.clearances_along(Q)
+            fresh = CollisionModel(robot, model.obstacles).clearances_along(Q)
+            calls.clear()
+            monkeypatch.setattr(CollisionModel, "clearances", spy)
+            again = model.clearances_along(Q.copy())
+            monkeypatch.undo()
+            for a, b, c in zip(first, again, fresh, strict=True):
+                np.testing.assert_array_equal(a, b)
+                np.testing.assert_array_equal(a, c)
+            assert again[0] is not first[0]
+            if model._last_along is not None and model._last_along[0] == Q.tobytes():
+                kept += 1
+                assert not calls
+                again[0][:] = -1.0  # the caller's copy
+                model.closest_along(Q[:5])  # overall: leaves the kept result
+                np.testing.assert_array_equal(model.clearances_along(Q)[0], first[0])
+            else:
+                computed += 1
+                assert calls  # not kept: Coal was asked, and is asked again
+    assert kept > 0 and computed > 0
+
+
 def test_ee2_housing_in_o2_is_detected(library):
     """Issue 7's case: at t = 0.5086 of its certified path, the EE2 housing cylinder of this
     survivor is 0.50 mm inside O2 while the TCP sphere is 5.2 mm clear."""

@@ -293,6 +293,7 @@ class CollisionModel:
         self._own_results = list(self._own_data.distanceResults)
         self._shapes, self._self_pairs = shapes, self_pairs
         self._self_values: np.ndarray | None = None  # refined self values at the last q
+        self._last_along: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self.n_obstacle_pairs = len(obstacle_pairs)
         self.weights = self._sweep_weights()
         self.closed_form = all(o.kind == "sphere" for o in self.obstacles)
@@ -572,7 +573,13 @@ class CollisionModel:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Closest distances (m, 2) [obstacle, self] [m] and their pairs (m, 2) along Q (m, nq),
         as :meth:`clearances` gives them. With ``overall`` only the smaller of the two is
-        exact (the other may be inf or larger): what :meth:`closest_along` needs."""
+        exact (the other may be inf or larger): what :meth:`closest_along` needs.
+
+        The last result without ``overall`` that the closed forms gave alone (no Coal call,
+        whose GJK warm starts make a value depend on the calls before) is kept with its
+        configurations' bytes and returned again (copies) for the same configurations:
+        the obstacles stage asks for those of a survivor's direct path twice, when the
+        planner certifies it and for its cost terms."""
         Q = np.asarray(Q, dtype=float).reshape(-1, self.robot.nq)
         if not len(Q):
             return np.zeros((0, 2)), np.zeros((0, 2), dtype=int)
@@ -580,6 +587,10 @@ class CollisionModel:
             values = [self.clearances(q) for q in Q]
             distances = np.array([(v[0], v[2]) for v in values]).reshape(-1, 2)
             return distances, np.array([(v[1], v[3]) for v in values], dtype=int).reshape(-1, 2)
+        key = Q.tobytes()
+        last = self._last_along
+        if not overall and last is not None and last[0] == key:
+            return last[1].copy(), last[2].copy()
         chain, shapes = self._batched
         w_value, w_pair, s_value, s_pair, coal_needed = shapes.closest(
             *chain.frames(Q.T), overall=overall
@@ -590,6 +601,8 @@ class CollisionModel:
         for k in np.flatnonzero(coal_needed):
             d_world, i_world, d_own, i_own = self.clearances(Q[k])
             distances[k], pairs[k] = (d_world, d_own), (i_world, i_own)
+        if not overall and not coal_needed.any():
+            self._last_along = (key, distances.copy(), pairs.copy())
         return distances, pairs
 
     def contact(self, pair: int, clearance: float) -> Contact:
