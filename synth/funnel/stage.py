@@ -91,9 +91,10 @@ class Context:
         self._problems: dict[str, Problem] = {}
         self._parts: tuple[Task, tuple[Any, ...]] | None = None
 
-    def problem(self, composition: Composition, task: Task) -> Problem:
-        """The composition's problem for the task, built once (while its robot is cached)."""
-        robot = self.robot(composition)
+    def problem(self, composition: Composition, task: Task, *, masses: bool = True) -> Problem:
+        """The composition's problem for the task, built once (while its robot is cached);
+        ``masses`` as in :meth:`robot`."""
+        robot = self.robot(composition, masses=masses)
         problem = self._problems.get(composition.name)
         if problem is None or problem.robot is not robot or problem.task is not task:
             problem = self._problems[composition.name] = self._problem_of(robot, task)
@@ -109,10 +110,16 @@ class Context:
             return problem
         return Problem(robot, task, *self._parts[1])
 
-    def robot(self, composition: Composition) -> Robot:
+    def robot(self, composition: Composition, *, masses: bool = True) -> Robot:
+        """The composition's robot, built once (the most recently used are kept).
+        ``masses=False``: one without inertial elements will do (``Robot.from_composition``;
+        a cached one with masses serves too); otherwise one without them is rebuilt."""
         robot = self._robots.pop(composition.name, None)  # re-inserted: last used goes last
+        if robot is not None and masses and not robot.masses:
+            robot.cache.clear()
+            robot = None
         if robot is None:
-            robot = Robot.from_composition(composition)
+            robot = Robot.from_composition(composition, masses=masses)
         self._robots[composition.name] = robot
         return robot
 

@@ -416,7 +416,9 @@ class StaticStage(Stage):
     def evaluate(
         self, candidates: Sequence[Candidate], task: Task, context: Context
     ) -> list[Verdict]:
-        problems = [context.problem(c.composition, task) for c in candidates]
+        # Without the modules' weight only wrenches at the TCP load the joints: no masses.
+        masses = task.module_gravity
+        problems = [context.problem(c.composition, task, masses=masses) for c in candidates]
         goals = problems[0].goals if problems else ()
         kept: list[list[list[np.ndarray]]] = [[] for _ in candidates]
         margins: list[dict[str, float]] = [{} for _ in candidates]

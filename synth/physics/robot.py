@@ -8,6 +8,7 @@ Joint positions ``q`` are in [rad] for revolute and [m] for prismatic joints, ba
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -70,6 +71,12 @@ class _PayloadModel:
         return cls(payload, payload.createData())
 
 
+@functools.cache
+def _devnull() -> int:
+    """A descriptor of the null device, opened once per process (kept open)."""
+    return os.open(os.devnull, os.O_WRONLY)
+
+
 @contextlib.contextmanager
 def _quiet_stderr() -> Iterator[None]:
     """Silence urdfdom's stderr chatter while Pinocchio parses (errors still raise)."""
@@ -79,9 +86,8 @@ def _quiet_stderr() -> Iterator[None]:
         yield
         return
     try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 2)
-            yield
+        os.dup2(_devnull(), 2)
+        yield
     finally:
         os.dup2(fd, 2)
         os.close(fd)
@@ -137,13 +143,23 @@ class Robot:
         prismatic: True where a joint is prismatic, shape (nq,).
         tcp_frame: Pinocchio frame id of the TCP.
         bodies: The collision cylinders, base to end effector.
+        masses: False when the model was built without the URDF's inertial elements (its
+            bodies have no mass: only for what reads none, see :meth:`from_composition`).
     """
 
-    def __init__(self, urdf: str, composition: Composition | None = None, *, shapes: bool = True):
+    def __init__(
+        self,
+        urdf: str,
+        composition: Composition | None = None,
+        *,
+        shapes: bool = True,
+        masses: bool = True,
+    ):
         """``shapes``: False when ``urdf`` is the composition's without visual and collision
         elements (quicker to parse, the same model); :attr:`urdf` then assembles the whole
-        one when first read."""
+        one when first read. ``masses``: False when it has no inertial elements either."""
         self.composition = composition
+        self.masses = masses
         self._urdf = urdf if shapes or composition is None else None
         self.model = model = _build_model(urdf, composition)
         self.data = model.createData()
@@ -167,10 +183,17 @@ class Robot:
         """Objects derived from this robot and a task (certifiers, collision models)."""
 
     @classmethod
-    def from_composition(cls, composition: Composition) -> Robot:
+    def from_composition(cls, composition: Composition, *, masses: bool = True) -> Robot:
         """Build the composition's model (from its URDF without the visual and collision
-        elements, which the model does not read: 0.6 of the time)."""
-        return cls(assemble_urdf(composition, shapes=False), composition, shapes=False)
+        elements, which the model does not read: 0.6 of the time).
+
+        ``masses=False``: without the inertial elements too (0.7 of the time again at 7 DOF):
+        the same joints, frames, limits and effort limits, so the same FK, Jacobians and
+        torques of wrenches at the TCP (:meth:`static_torques` without ``gravity``, whose
+        payload model zeroes the inertias anyway) bit for bit; the modules' weight and the
+        dynamics would be zero, so only for what reads neither."""
+        urdf = assemble_urdf(composition, shapes=False, inertial=masses)
+        return cls(urdf, composition, shapes=False, masses=masses)
 
     @property
     def urdf(self) -> str:
@@ -256,6 +279,7 @@ class Robot:
         )
         tau = -(J[:3].T @ f + J[3:].T @ n)
         if gravity is not None:
+            self._need_masses()
             self.model.gravity.linear = np.asarray(gravity, dtype=float)
             tau = tau + pin.computeGeneralizedGravity(self.model, self.data, q)
         return tau
@@ -292,10 +316,15 @@ class Robot:
         J = np.array([jacobian(model, data, q, tcp, frame) for q in Q]).reshape(-1, 6, self.nq)
         tau = -(np.einsum("kij,i->kj", J[:, :3], f) + np.einsum("kij,i->kj", J[:, 3:], n))
         if gravity is not None:
+            self._need_masses()
             model.gravity.linear = np.asarray(gravity, dtype=float)
             for k, q in enumerate(Q):
                 tau[k] = tau[k] + pin.computeGeneralizedGravity(model, data, q)
         return tau
+
+    def _need_masses(self) -> None:
+        if not self.masses:
+            raise ModelError("the modules' weight needs a robot built with its masses")
 
     def force_torques(self, q: npt.ArrayLike, force: np.ndarray) -> np.ndarray:
         """:meth:`static_torques` of a force alone, ``-J(q)^T force`` [N m | N], in one
