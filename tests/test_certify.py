@@ -121,3 +121,21 @@ def test_no_intervals() -> None:
         lambda v: np.zeros(len(v), dtype=bool),
     )
     assert (outcome.failed, outcome.certificate.ok, outcome.evaluations) == (-1, True, 0)
+
+
+def test_one_segment_breaks_are_the_general_formula() -> None:
+    """A one-segment path's breaks are [0, 1], what the lengths' formula gives (l / l; the
+    linspace of a path that does not move), on random and zero-length segments."""
+    rng = np.random.default_rng(41)
+    segments = [rng.normal(size=(2, n)) * rng.uniform(1e-12, 10.0) for n in range(1, 8)] * 20
+    segments += [np.zeros((2, 3)), np.ones((2, 6)), np.array([[0.0, 1e-300], [0.0, 0.0]])]
+    for waypoints in segments:
+        lengths = np.max(np.abs(np.diff(waypoints, axis=0)), axis=1)
+        total = float(lengths.sum())
+        general = (
+            np.linspace(0.0, 1.0, 2)
+            if total <= 0.0
+            else np.concatenate([[0.0], np.cumsum(lengths) / total])
+        )
+        assert np.array_equal(JointPath(waypoints).breaks, general)
+        assert JointPath(waypoints).breaks.tobytes() == general.tobytes()

@@ -73,3 +73,27 @@ def test_the_bound_at_the_chain_length_equals_the_general_bound(library):
             dq = np.abs(rng.normal(size=(40, robot.nq))) * 0.05
             L = np.broadcast_to(certifier.L, dq.shape)
             assert np.array_equal(certifier.bound(dq, L, L), certifier._bound_at_length(dq))
+
+
+def test_a_coarse_excess_is_a_failure_of_check_path(library):
+    """fails_at_coarse is True exactly when a coarse sample's torques exceed a limit, and
+    then check_path fails; on random paths and loads both ways occur."""
+    from synth.physics.path import JointPath
+    from synth.physics.torques import COARSE, _times, check_path, fails_at_coarse
+
+    rng = np.random.default_rng(37)
+    seen = {True: 0, False: 0}
+    for composition in random_compositions(library, 12, seed=38, min_dof=2, max_dof=7):
+        robot = Robot.from_composition(composition)
+        for scale in (20.0, 60.0, 120.0):
+            load = Load(np.array([0.0, 0.0, -scale]), np.zeros(3))
+            a, b = rng.uniform(robot.lower, robot.upper, size=(2, robot.nq))
+            path = JointPath.cubic(a, b)
+            coarse = fails_at_coarse(robot, load, path, 0.004)
+            Q = path.at(_times(0.004, path.breaks))[::COARSE]
+            tau = robot.static_torques_many(Q, load.force)
+            assert coarse == bool(np.any(np.abs(tau) > robot.effort * (1.0 + LIMIT_RTOL)))
+            if coarse:
+                assert not check_path(robot, load, path, 0.004)[0]
+            seen[coarse] += 1
+    assert seen[True] and seen[False]

@@ -48,6 +48,17 @@ def more_solutions(problem: Problem, candidate: Candidate) -> list[tuple[np.ndar
     return found
 
 
+def _peak_if_holds(problem: Problem, path: JointPath) -> float | None:
+    """The peak torque ratio of a one-segment path whose limits and torques hold
+    (:meth:`Problem.check_path`), None when it fails. A path whose coarse samples already
+    exceed a limit is not checked further (:meth:`Problem.fails_at_coarse`): where it fails
+    is only reported for the first pair, and then by its whole check."""
+    if problem.fails_at_coarse(path):
+        return None
+    ok, _, peak = problem.check_path(path)
+    return peak if ok else None
+
+
 SEQUENCE_CHECKS = 256
 """Most segment checks of the layered search through a goal sequence, per try (kept solutions,
 then with the searched ones)."""
@@ -123,15 +134,13 @@ class PathStage(PerCandidateStage):
         if problem.segments > 1:
             return self._sequence(problem, candidate)
         pairs = solution_pairs(candidate.q_start, candidate.q_goal)
-        first_reason = ""
         for q_s, q_g in pairs:
             path = JointPath.cubic(q_s, q_g)
-            ok, reason, peak = problem.check_path(path)
-            if ok:
+            peak = _peak_if_holds(problem, path)
+            if peak is not None:
                 return Verdict(
                     True, "", candidate.but(path=path, data={"path_peak_ratio": round(peak, 6)})
                 )
-            first_reason = first_reason or reason
         new_start, new_goal = more_solutions(problem, candidate)
         starts, goals = candidate.q_start + new_start, candidate.q_goal + new_goal
         tried = set((a.tobytes(), b.tobytes()) for a, b in pairs)
@@ -142,8 +151,8 @@ class PathStage(PerCandidateStage):
         ][:SEARCH_PAIRS]
         for q_s, q_g in extra:
             path = JointPath.cubic(q_s, q_g)
-            ok, _, peak = problem.check_path(path)
-            if ok:
+            peak = _peak_if_holds(problem, path)
+            if peak is not None:
                 data = {
                     "path_peak_ratio": round(peak, 6),
                     "path_searched": [len(new_start), len(new_goal)],
@@ -151,6 +160,8 @@ class PathStage(PerCandidateStage):
                 return Verdict(
                     True, "", candidate.but(q_start=starts, q_goal=goals, path=path, data=data)
                 )
+        # the first pair's reason (every pair failed), as its whole check gives it
+        first_reason = problem.check_path(JointPath.cubic(*pairs[0]))[1] if pairs else ""
         tried_text = (
             "the only solution pair"
             if len(pairs) == 1

@@ -41,7 +41,10 @@ class JointPath:
 
     @cached_property
     def breaks(self) -> np.ndarray:
-        """Normalised times at the waypoints, (k+1,), from 0 to 1."""
+        """Normalised times at the waypoints, (k+1,), from 0 to 1 (one segment: [0, 1], what
+        the general formula gives, ``l / l`` or the ``linspace`` of a zero-length path)."""
+        if len(self.waypoints) == 2:
+            return np.array([0.0, 1.0])
         lengths = np.max(np.abs(np.diff(self.waypoints, axis=0)), axis=1)
         total = float(lengths.sum())
         if total <= 0.0:

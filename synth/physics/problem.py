@@ -20,7 +20,13 @@ from synth.model.task import PlannerSettings, Task, Waypoint
 from synth.physics.collision import CollisionModel, Obstacle, base_obstacles
 from synth.physics.path import JointPath
 from synth.physics.robot import Robot
-from synth.physics.torques import Load, TorqueCertifier, check_path, holds_payload
+from synth.physics.torques import (
+    Load,
+    TorqueCertifier,
+    check_path,
+    fails_at_coarse,
+    holds_payload,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -151,6 +157,11 @@ class Problem:
     ) -> tuple[bool, str, float]:
         """:func:`synth.physics.torques.check_path` under the segment's load (dt: the task's)."""
         return check_path(self.robot, self.loads[segment], path, self.dt if dt is None else dt)
+
+    def fails_at_coarse(self, path: JointPath, dt: float | None = None, segment: int = 0) -> bool:
+        """:func:`synth.physics.torques.fails_at_coarse` under the segment's load: True only
+        when :meth:`check_path` fails."""
+        return fails_at_coarse(self.robot, self.loads[segment], path, self.dt if dt is None else dt)
 
     def segment_at(self, path: JointPath, stops: list[int] | None, times: np.ndarray) -> np.ndarray:
         """The segment (goal k to goal k + 1) of each time of a path through the goals

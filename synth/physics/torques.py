@@ -253,6 +253,16 @@ def _first_excess(certifier: TorqueCertifier, Q: np.ndarray) -> tuple[np.ndarray
     return tau, (int(over[0]) if len(over) else first)
 
 
+def fails_at_coarse(robot: Robot, load: Load, path: JointPath, dt: float) -> bool:
+    """True when a coarse sample of the path (every :data:`COARSE`-th of :func:`check_path`'s)
+    exceeds a torque limit: then :func:`check_path` fails (at the limits or at a torque
+    excess no later than that sample), and this tells it from 1/COARSE of the samples.
+    False says nothing (the path may still fail)."""
+    times = _times(dt, path.breaks)[::COARSE]
+    certifier = TorqueCertifier.of(robot, load)
+    return bool(certifier.violates(certifier.values(path.at(times))).any())
+
+
 def check_path(robot: Robot, load: Load, path: JointPath, dt: float) -> tuple[bool, str, float]:
     """Limits at every sample of dt; torques under the load certified over the whole path.
 
