@@ -344,9 +344,10 @@ def solve_from(
             break
         J = J[:rows] * var.dq_du(u)
         A = J @ J.T
-        A[np.diag_indices(rows)] += _DAMPING * float(e @ e) + _BIAS
+        A.flat[:: rows + 1] += _DAMPING * float(e @ e) + _BIAS  # the diagonal
         du = J.T @ (_solve3(A, e) if rows == 3 else np.linalg.solve(A, e))
-        u = var.wrap(u + _cap(du, axis=0))
+        biggest = float(np.abs(du).max())  # _cap of one column, in floats: the same numbers
+        u = var.wrap(u + du * min(1.0, _MAX_STEP / max(biggest, 1e-300)))
     q, pos, rot = best
     return q, pos, rot, ok
 
