@@ -53,6 +53,16 @@ def _post(robot: Robot) -> Sphere:
     return Sphere(tuple(robot.link_segments(mid)[1].mean(axis=0)), 0.05, "post")
 
 
+def _plan_from_sets(checker: EdgeChecker):
+    """RRTConnect (seeded, 20000 evaluations) between the scene's start and goal sets."""
+    rng = np.random.default_rng(5)
+    starts = configuration_set(checker, checker.problem.start, (Q_START,), rng).valid
+    goals = configuration_set(checker, checker.problem.goal, (Q_GOAL,), rng).valid
+    return plan_between(
+        checker, list(starts), list(goals), planner="rrtconnect", budget=20000, seed=7
+    )
+
+
 def _evaluate(task: Task, candidate: Candidate, planner: str = "cascade"):
     return ObstaclesStage(planner).evaluate([candidate], task, Context())[0]  # type: ignore[arg-type]
 
@@ -228,12 +238,7 @@ def test_lazy_planning_replans_around_an_edge_the_certificate_rejects(library):
             return super()._check(segment)
 
     checker = Refusing(Problem.of(robot, task).with_collisions(collisions))
-    rng = np.random.default_rng(5)
-    starts = configuration_set(checker, checker.problem.start, (Q_START,), rng).valid
-    goals = configuration_set(checker, checker.problem.goal, (Q_GOAL,), rng).valid
-    plan = plan_between(
-        checker, list(starts), list(goals), planner="rrtconnect", budget=20000, seed=7
-    )
+    plan = _plan_from_sets(checker)
     assert plan.result.ok and plan.rounds >= 2
     waypoints = plan.result.path.waypoints
     fresh = EdgeChecker(Problem.of(robot, task).with_collisions(collisions))
@@ -262,13 +267,7 @@ def test_goal_distances_kept_between_rounds_change_no_plan(library, monkeypatch)
             return self.refused > 2 and super()._check(segment)
 
     def plan() -> tuple[bytes, int, int]:
-        checker = Refusing(Problem.of(robot, task).with_collisions(collisions))
-        rng = np.random.default_rng(5)
-        starts = configuration_set(checker, checker.problem.start, (Q_START,), rng).valid
-        goals = configuration_set(checker, checker.problem.goal, (Q_GOAL,), rng).valid
-        out = plan_between(
-            checker, list(starts), list(goals), planner="rrtconnect", budget=20000, seed=7
-        )
+        out = _plan_from_sets(Refusing(Problem.of(robot, task).with_collisions(collisions)))
         assert out.result.ok and out.result.path is not None
         return out.result.path.waypoints.tobytes(), out.planning, out.rounds
 

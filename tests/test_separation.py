@@ -101,6 +101,7 @@ def test_the_paper_task_cut(library):
     assert cut.blockers[0][1] == "O1" and "L2" in cut.blockers[0][0]
     assert all(count > 0 for count in cut.reaching)
     assert cut.describe().startswith("no motion joins the start to the goal: ")
+    assert cut.side in (16, 32, 64, 128) and f"the finest 1/{cut.side} of each" in cut.describe()
     assert separation(_problem(library, NO_START)) is not None
     empty = replace(cut, reaching=(0, cut.reaching[1]))
     assert empty.describe().startswith("no configuration at the start is free: wherever")

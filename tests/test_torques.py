@@ -33,30 +33,40 @@ def test_holds_payload_is_eq5s_test_on_random_loads(library):
 def test_check_path_finds_the_first_excess_as_every_sample_would(library):
     """check_path looks at every COARSE-th sample first; its verdict, reason and ratio equal
     those from the torques at every sample (the first excess), on random paths and loads."""
-    from synth.physics.path import JointPath, sample_times
+    from synth.physics.path import sample_times
     from synth.physics.torques import check_path, describe_excess, torque_ratio
 
-    rng = np.random.default_rng(33)
     outcomes = {True: 0, False: 0}
-    for composition in random_compositions(library, 12, seed=34, min_dof=2, max_dof=7):
+    for robot, load, path in _loaded_paths(library, 33, 34):
+        ok, reason, peak = check_path(robot, load, path, 0.004)
+        times = np.union1d(sample_times(0.004), path.breaks)
+        tau = robot.static_torques_many(path.at(times), load.force)
+        over = np.flatnonzero(np.any(np.abs(tau) > robot.effort * (1.0 + LIMIT_RTOL), axis=1))
+        if len(over):
+            k = over[0]
+            assert not ok
+            assert reason == describe_excess(robot, tau[k], f"at t = {times[k]:.3f}")
+            assert peak == float(np.max(torque_ratio(tau[k], robot.effort)))
+        else:
+            assert peak == float(np.max(torque_ratio(tau, robot.effort)))
+        outcomes[bool(len(over))] += 1
+    assert outcomes[True] and outcomes[False]
+
+
+def _loaded_paths(library, seed: int, compositions_seed: int):
+    """(robot, load, path): cubic paths between random configurations of 12 random
+    compositions (2 to 7 DOF), each under 20, 60 and 120 N down at the TCP."""
+    from synth.physics.path import JointPath
+
+    rng = np.random.default_rng(seed)
+    for composition in random_compositions(
+        library, 12, seed=compositions_seed, min_dof=2, max_dof=7
+    ):
         robot = Robot.from_composition(composition)
         for scale in (20.0, 60.0, 120.0):
             load = Load(np.array([0.0, 0.0, -scale]), np.zeros(3))
             a, b = rng.uniform(robot.lower, robot.upper, size=(2, robot.nq))
-            path = JointPath.cubic(a, b)
-            ok, reason, peak = check_path(robot, load, path, 0.004)
-            times = np.union1d(sample_times(0.004), path.breaks)
-            tau = robot.static_torques_many(path.at(times), load.force)
-            over = np.flatnonzero(np.any(np.abs(tau) > robot.effort * (1.0 + LIMIT_RTOL), axis=1))
-            if len(over):
-                k = over[0]
-                assert not ok
-                assert reason == describe_excess(robot, tau[k], f"at t = {times[k]:.3f}")
-                assert peak == float(np.max(torque_ratio(tau[k], robot.effort)))
-            else:
-                assert peak == float(np.max(torque_ratio(tau, robot.effort)))
-            outcomes[bool(len(over))] += 1
-    assert outcomes[True] and outcomes[False]
+            yield robot, load, JointPath.cubic(a, b)
 
 
 def test_the_bound_at_the_chain_length_equals_the_general_bound(library):
@@ -78,22 +88,15 @@ def test_the_bound_at_the_chain_length_equals_the_general_bound(library):
 def test_a_coarse_excess_is_a_failure_of_check_path(library):
     """fails_at_coarse is True exactly when a coarse sample's torques exceed a limit, and
     then check_path fails; on random paths and loads both ways occur."""
-    from synth.physics.path import JointPath
     from synth.physics.torques import COARSE, _times, check_path, fails_at_coarse
 
-    rng = np.random.default_rng(37)
     seen = {True: 0, False: 0}
-    for composition in random_compositions(library, 12, seed=38, min_dof=2, max_dof=7):
-        robot = Robot.from_composition(composition)
-        for scale in (20.0, 60.0, 120.0):
-            load = Load(np.array([0.0, 0.0, -scale]), np.zeros(3))
-            a, b = rng.uniform(robot.lower, robot.upper, size=(2, robot.nq))
-            path = JointPath.cubic(a, b)
-            coarse = fails_at_coarse(robot, load, path, 0.004)
-            Q = path.at(_times(0.004, path.breaks))[::COARSE]
-            tau = robot.static_torques_many(Q, load.force)
-            assert coarse == bool(np.any(np.abs(tau) > robot.effort * (1.0 + LIMIT_RTOL)))
-            if coarse:
-                assert not check_path(robot, load, path, 0.004)[0]
-            seen[coarse] += 1
+    for robot, load, path in _loaded_paths(library, 37, 38):
+        coarse = fails_at_coarse(robot, load, path, 0.004)
+        Q = path.at(_times(0.004, path.breaks))[::COARSE]
+        tau = robot.static_torques_many(Q, load.force)
+        assert coarse == bool(np.any(np.abs(tau) > robot.effort * (1.0 + LIMIT_RTOL)))
+        if coarse:
+            assert not check_path(robot, load, path, 0.004)[0]
+        seen[coarse] += 1
     assert seen[True] and seen[False]

@@ -48,15 +48,15 @@ def more_solutions(problem: Problem, candidate: Candidate) -> list[tuple[np.ndar
     return found
 
 
-def _peak_if_holds(problem: Problem, path: JointPath) -> float | None:
-    """The peak torque ratio of a one-segment path whose limits and torques hold
-    (:meth:`Problem.check_path`), None when it fails. A path whose coarse samples already
-    exceed a limit is not checked further (:meth:`Problem.fails_at_coarse`): where it fails
-    is only reported for the first pair, and then by its whole check."""
+def _peak_if_holds(problem: Problem, path: JointPath) -> tuple[float | None, str | None]:
+    """(the peak torque ratio of a one-segment path whose limits and torques hold, None when
+    it fails; the whole check's reason, None when it did not run). A path whose coarse
+    samples already exceed a limit is not checked further (:meth:`Problem.fails_at_coarse`):
+    where it fails is only reported for the first pair, by its whole check."""
     if problem.fails_at_coarse(path):
-        return None
-    ok, _, peak = problem.check_path(path)
-    return peak if ok else None
+        return None, None
+    ok, reason, peak = problem.check_path(path)
+    return (peak if ok else None), reason
 
 
 SEQUENCE_CHECKS = 256
@@ -134,9 +134,12 @@ class PathStage(PerCandidateStage):
         if problem.segments > 1:
             return self._sequence(problem, candidate)
         pairs = solution_pairs(candidate.q_start, candidate.q_goal)
-        for q_s, q_g in pairs:
+        first_reason: str | None = None  # the first pair's, from its whole check
+        for k, (q_s, q_g) in enumerate(pairs):
             path = JointPath.cubic(q_s, q_g)
-            peak = _peak_if_holds(problem, path)
+            peak, reason = _peak_if_holds(problem, path)
+            if k == 0:
+                first_reason = reason
             if peak is not None:
                 return Verdict(
                     True, "", candidate.but(path=path, data={"path_peak_ratio": round(peak, 6)})
@@ -151,7 +154,7 @@ class PathStage(PerCandidateStage):
         ][:SEARCH_PAIRS]
         for q_s, q_g in extra:
             path = JointPath.cubic(q_s, q_g)
-            peak = _peak_if_holds(problem, path)
+            peak, _ = _peak_if_holds(problem, path)
             if peak is not None:
                 data = {
                     "path_peak_ratio": round(peak, 6),
@@ -160,8 +163,8 @@ class PathStage(PerCandidateStage):
                 return Verdict(
                     True, "", candidate.but(q_start=starts, q_goal=goals, path=path, data=data)
                 )
-        # the first pair's reason (every pair failed), as its whole check gives it
-        first_reason = problem.check_path(JointPath.cubic(*pairs[0]))[1] if pairs else ""
+        if first_reason is None:  # every pair failed; the first at its coarse samples
+            first_reason = problem.check_path(JointPath.cubic(*pairs[0]))[1] if pairs else ""
         tried_text = (
             "the only solution pair"
             if len(pairs) == 1

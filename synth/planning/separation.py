@@ -199,16 +199,21 @@ def separation(problem: Problem, segment: int = 0) -> Separation | None:
         bound = settled.copy()
         _paint(bound, cells.index[:, undecided], scale)
         if not _joined(bound, reach):
-            blockers = tuple(
-                (model.bodies[model.pairs[p][0]].label, model.obstacles[model.pairs[p][1]].name, n)
-                for p, n in counts.most_common()
-            )
             reaching = (int((reach[0] & bound).sum()), int((reach[1] & bound).sum()))
-            return Separation(ends[0].label, ends[1].label, blockers, evaluated, reaching, side)
-        if level == LEVELS:
-            return None
-        cells = cells.split(undecided)
+            blockers = _blockers(model, counts)
+            labels = (ends[0].label, ends[1].label)
+            return Separation(*labels, blockers, evaluated, reaching, cells.side)
+        if level < LEVELS:
+            cells = cells.split(undecided)
     return None
+
+
+def _blockers(model: CollisionModel, counts: Counter[int]) -> tuple[tuple[str, str, int], ...]:
+    """(body, obstacle, blocked cells) of the pairs that blocked cells, most cells first."""
+    return tuple(
+        (model.bodies[model.pairs[p][0]].label, model.obstacles[model.pairs[p][1]].name, n)
+        for p, n in counts.most_common()
+    )
 
 
 def _reach_grid(chain: ChainSpec, targets: list[tuple[np.ndarray, float]], side: int) -> np.ndarray:
