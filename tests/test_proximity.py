@@ -7,7 +7,7 @@ import numpy as np
 
 from synth.model.task import Task
 from synth.physics.problem import Problem
-from synth.physics.proximity import BLOCK, cylinder_point_distance, segment_distance
+from synth.physics.proximity import cylinder_point_distance, segment_distance
 from synth.physics.robot import Robot
 from tests.utils import random_compositions
 
@@ -89,22 +89,6 @@ def test_values_along_equal_the_collision_model_one_configuration_at_a_time(libr
             assert pairs[k, 0] == i_world  # obstacle values do not tie here
             assert abs(reference[k, pairs[k, 1]] - d_own) <= 1e-5  # a closest self pair
         assert np.allclose(model.closest_along(Q), np.minimum(closest[:, 0], closest[:, 1]))
-
-
-def test_closest_in_blocks_equals_one_pass_bit_for_bit(library):
-    """More configurations than a block: the blocks give the same bits as one pass over all."""
-    task = Task.default()
-    rng = np.random.default_rng(5)
-    for composition in random_compositions(library, 4, seed=7, min_dof=4, max_dof=7):
-        robot = Robot.from_composition(composition)
-        chain, shapes = Problem.of(robot, task).collisions._batched
-        Q = rng.uniform(robot.lower, robot.upper, size=(2 * BLOCK + 37, robot.nq))
-        R, p = chain.frames(Q.T)
-        for overall in (False, True):
-            blocks = shapes.closest(R, p, overall=overall)
-            whole = shapes._closest(R, p, overall)
-            for a, b in zip(blocks, whole, strict=True):
-                np.testing.assert_array_equal(a, b)
 
 
 def test_values_with_a_floor_are_exact_up_to_it_and_lower_bounds_above(library):

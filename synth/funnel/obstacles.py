@@ -194,7 +194,9 @@ class ObstaclesStage(PerCandidateStage):
     def __init__(self, planner: PlannerName = "proposed", *, baseline: bool = False):
         self.planner = planner
         self.baseline = baseline
-        self.imports = ("scipy.ndimage",) if planner == "cascade" else ()  # the cut's labels
+        # The compiled collision kernels, and for the cascade the cut's labels.
+        kernels = ("synth.physics.kernels",)
+        self.imports = (*kernels, "scipy.ndimage") if planner == "cascade" else kernels
         self.name = "obstacles:rrt" if baseline else "obstacles"
         titles = {"rrt": "TS-RRT", "proposed": "proposed planner", "cascade": "cascade"}
         self.title = f"with obstacles: {titles[planner]}"

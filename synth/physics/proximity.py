@@ -1,10 +1,10 @@
-"""The collision model's values at many configurations at once, in closed form with numpy.
+"""The collision model's values at many configurations at once, in closed form.
 
 :class:`~synth.physics.collision.CollisionModel` asks Coal for one configuration at a time
 (about 15 us of Python and Pinocchio per call). Along a path, :class:`BatchedShapes` computes
-the same values for every sample in a few dozen vector operations: the bodies' poses from the
-batched chain FK (:meth:`~synth.physics.chain.ChainBatch.frames`, equal to Pinocchio's to
-1e-15), then
+the same values for every sample in a few dozen vector operations (the closest pairs in
+compiled loops, :mod:`synth.physics.kernels`): the bodies' poses from the batched chain FK
+(:meth:`~synth.physics.chain.ChainBatch.frames`, equal to Pinocchio's to 1e-15), then
 
 * a cylinder (centre c, unit axis a, half-length h, radius r) and an obstacle sphere (centre
   o, radius R): with ``v = o - c``, ``x = v . a`` and ``y = |v - x a|``, the distance from o to
@@ -30,9 +30,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-BLOCK = 512
-"""Configurations per block of :meth:`BatchedShapes.closest` (cache-sized arrays)."""
 
 
 def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -131,13 +128,6 @@ class BatchedShapes:
         inside &= ~self.sphere[:, None, None]
         return d.reshape(-1, m), np.asarray(inside.reshape(-1, m).any(axis=0))
 
-    def _capsules(
-        self, centre: np.ndarray, axis: np.ndarray, pair: np.ndarray, k: np.ndarray
-    ) -> np.ndarray:
-        """Capsule values [m] of self pairs ``pair`` at configurations ``k`` (both (N,))."""
-        a, b = self.self_pairs[pair, 0], self.self_pairs[pair, 1]
-        return self._segments(centre, axis, a, b, k) - self.radius[a] - self.radius[b]
-
     def _segments(
         self, centre: np.ndarray, axis: np.ndarray, a: np.ndarray, b: np.ndarray, k: np.ndarray
     ) -> np.ndarray:
@@ -147,6 +137,30 @@ class BatchedShapes:
         xa = axis[a, :, k].T * self.half[a]
         xb = axis[b, :, k].T * self.half[b]
         return segment_distance(ca - xa, ca + xa, cb - xb, cb + xb)
+
+    def _shapes(
+        self,
+    ) -> tuple[
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+    ]:
+        """The kernels' shape arguments."""
+        return (
+            self.carrier,
+            self.p_local,
+            self.R_local[:, :, 2],
+            self.half,
+            self.radius,
+            self.sphere,
+            self.obstacle_centres,
+            self.obstacle_radii,
+        )
 
     def closest(
         self, rotations: np.ndarray, origins: np.ndarray, *, overall: bool = False
@@ -164,46 +178,21 @@ class BatchedShapes:
         end exceeds the closest obstacle value are not computed either, and the self value is
         inf where none can be below it (refining only raises self values).
 
-        Configurations go through in blocks of :data:`BLOCK` (every value is computed from
-        its own configuration's column alone, so the blocks change no bit; arrays of a few
-        hundred columns stay in the processor's caches, which a few thousand do not).
+        Args:
+            rotations: (n, 3, 3, m), origins: (n, 3, m): the joints' child frames
+                (:meth:`~synth.physics.chain.ChainBatch.frames`).
         """
-        m = origins.shape[-1]
-        if m > BLOCK:
-            parts = [
-                self._closest(rotations[..., s : s + BLOCK], origins[..., s : s + BLOCK], overall)
-                for s in range(0, m, BLOCK)
-            ]
-            return tuple(np.concatenate(x) for x in zip(*parts, strict=True))  # type: ignore[return-value]
-        return self._closest(rotations, origins, overall)
+        from synth.physics import kernels
 
-    def _closest(
-        self, rotations: np.ndarray, origins: np.ndarray, overall: bool
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`closest` on one block of configurations."""
-        centre, axis = self.poses(rotations, origins)
-        m = centre.shape[-1]
-        world, coal = self._world(centre, axis)
-        if len(world):
-            w_pair = np.argmin(world, axis=0)
-            w_value = world[w_pair, np.arange(m)]
-        else:
-            w_pair, w_value = np.full(m, -1), np.full(m, np.inf)
-        if not len(self.self_pairs):
-            return w_value, w_pair, np.full(m, np.inf), np.full(m, -1), coal
-        a, b = self.self_pairs[:, 0], self.self_pairs[:, 1]
-        gap = centre[a] - centre[b]  # (P, 3, m)
-        between = np.sqrt(_dot(gap, gap))
-        radii = (self.radius[a] + self.radius[b])[:, None]
-        low = between - radii - (self.half[a] + self.half[b])[:, None]
-        high = between - radii
-        cut = high.min(axis=0)
-        pair, k = np.nonzero(low <= (np.minimum(cut, w_value) if overall else cut))
-        values = np.full(low.shape, np.inf)
-        values[pair, k] = self._capsules(centre, axis, pair, k)
-        s_pair = np.argmin(values, axis=0)
-        s_value = values[s_pair, np.arange(m)]
-        return w_value, w_pair, s_value, s_pair, coal | (s_value <= self.refine)
+        m = origins.shape[-1]
+        w_value, s_value = np.empty(m), np.empty(m)
+        w_pair, s_pair = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
+        coal = np.empty(m, dtype=bool)
+        kernels.closest(
+            rotations, origins, *self._shapes(), self.self_pairs, self.refine, overall,
+            w_value, w_pair, s_value, s_pair, coal,
+        )  # fmt: skip
+        return w_value, w_pair, s_value, s_pair, coal
 
     def obstacle_values(
         self, rotations: np.ndarray, origins: np.ndarray

@@ -1,0 +1,212 @@
+"""Compiled loops for :class:`~synth.physics.proximity.BatchedShapes` (numba, no fastmath).
+
+Each kernel walks the configurations one at a time and, within one, the bodies, the
+obstacles and the self pairs, with the closed forms of :mod:`synth.physics.proximity`
+written out per coordinate: the same floating-point operations in the same order as the
+numpy expressions they replaced (tested bit for bit against them in
+``tests/test_kernels.py``), without numpy's per-call cost on arrays of a few hundred
+columns. Frames: the base frame throughout; lengths in metres.
+
+The signatures are explicit, so importing this module compiles the kernels (or loads them
+from numba's on-disk cache): an executor that forks imports it before its workers start
+(the obstacles stage's ``imports``), so they share the compiled code.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_CLOSEST = (
+    "void(float64[:, :, :, :], float64[:, :, :], int64[:], float64[:, :], float64[:, :],"
+    " float64[:], float64[:], boolean[:], float64[:, :], float64[:], int64[:, :], float64,"
+    " boolean, float64[:], int64[:], float64[:], int64[:], boolean[:])"
+)
+
+_EYE = np.eye(3)
+"""The base's frame (a compile-time constant)."""
+
+
+@njit(inline="always")
+def _clip(x: float) -> float:
+    """``np.clip(x, 0.0, 1.0)`` (its max, then its min)."""
+    y = x if x > 0.0 else 0.0
+    return y if y < 1.0 else 1.0
+
+
+@njit(inline="always")
+def _poses(
+    rotations: np.ndarray,
+    origins: np.ndarray,
+    k: int,
+    carrier: np.ndarray,
+    p_local: np.ndarray,
+    z_local: np.ndarray,
+    centre: np.ndarray,
+    axis: np.ndarray,
+) -> None:
+    """Each body's centre and unit axis (B, 3) at configuration k, into centre and axis:
+    ``R_c @ p_local + p_c`` and ``R_c @ z_local`` with the carrier joint's child frame
+    (identity for the base), summed over the frame's columns in order."""
+    for b in range(len(carrier)):
+        c = carrier[b]
+        for i in range(3):
+            if c < 0:
+                r0, r1, r2 = _EYE[i, 0], _EYE[i, 1], _EYE[i, 2]
+                o = 0.0
+            else:
+                r0, r1, r2 = rotations[c, i, 0, k], rotations[c, i, 1, k], rotations[c, i, 2, k]
+                o = origins[c, i, k]
+            centre[b, i] = 0.0 + r0 * p_local[b, 0] + r1 * p_local[b, 1] + r2 * p_local[b, 2] + o
+            axis[b, i] = 0.0 + r0 * z_local[b, 0] + r1 * z_local[b, 1] + r2 * z_local[b, 2]
+
+
+@njit(inline="always")
+def _obstacle_value(
+    centre: np.ndarray,
+    axis: np.ndarray,
+    b: int,
+    half: float,
+    radius: float,
+    sphere: bool,
+    o: np.ndarray,
+    o_radius: float,
+) -> tuple[float, bool]:
+    """(value [m] of body b against the obstacle sphere (centre o, radius o_radius), whether
+    o is inside b's solid cylinder): the point-to-cylinder distance, or the TCP sphere's
+    centre distance less its radius, less o_radius."""
+    v0, v1, v2 = o[0] - centre[b, 0], o[1] - centre[b, 1], o[2] - centre[b, 2]
+    if sphere:
+        return math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) - radius - o_radius, False
+    a0, a1, a2 = axis[b, 0], axis[b, 1], axis[b, 2]
+    x = v0 * a0 + v1 * a1 + v2 * a2
+    w0, w1, w2 = v0 - x * a0, v1 - x * a1, v2 - x * a2
+    y = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    over, out = abs(x) - half, y - radius
+    if over <= 0.0:
+        d = out
+    elif out <= 0.0:
+        d = over
+    else:
+        d = math.hypot(over, out)
+    return d - o_radius, over <= 0.0 and out <= 0.0
+
+
+@njit(inline="always")
+def _segment_distance(
+    centre: np.ndarray, axis: np.ndarray, half: np.ndarray, a: int, b: int
+) -> float:
+    """Distance [m] between the axis segments ``c -/+ h x`` of bodies a and b (the second may
+    be a point, h = 0): the clamped closest points of Ericson's 5.1.9, operation for
+    operation as the numpy reference."""
+    ha, hb = half[a], half[b]
+    xa0, xa1, xa2 = axis[a, 0] * ha, axis[a, 1] * ha, axis[a, 2] * ha
+    xb0, xb1, xb2 = axis[b, 0] * hb, axis[b, 1] * hb, axis[b, 2] * hb
+    p10, p11, p12 = centre[a, 0] - xa0, centre[a, 1] - xa1, centre[a, 2] - xa2
+    q10, q11, q12 = centre[a, 0] + xa0, centre[a, 1] + xa1, centre[a, 2] + xa2
+    p20, p21, p22 = centre[b, 0] - xb0, centre[b, 1] - xb1, centre[b, 2] - xb2
+    q20, q21, q22 = centre[b, 0] + xb0, centre[b, 1] + xb1, centre[b, 2] + xb2
+    d10, d11, d12 = q10 - p10, q11 - p11, q12 - p12
+    d20, d21, d22 = q20 - p20, q21 - p21, q22 - p22
+    r0, r1, r2 = p10 - p20, p11 - p21, p12 - p22
+    aa = d10 * d10 + d11 * d11 + d12 * d12
+    e = d20 * d20 + d21 * d21 + d22 * d22
+    bb = d10 * d20 + d11 * d21 + d12 * d22
+    c = d10 * r0 + d11 * r1 + d12 * r2
+    f = d20 * r0 + d21 * r1 + d22 * r2
+    point = e <= 1e-18
+    e_safe = 1.0 if point else e
+    denom = aa * e - bb * bb
+    s = _clip((bb * f - c * e) / denom) if denom > 1e-14 * aa * e_safe else 0.0
+    t = (bb * s + f) / e_safe
+    if t < 0.0:
+        s = -c / aa
+    elif t > 1.0:
+        s = (bb - c) / aa
+    s, t = _clip(s), _clip(t)
+    if point:
+        s, t = _clip(-c / aa), 0.0
+    g0 = (p10 + d10 * s) - (p20 + d20 * t)
+    g1 = (p11 + d11 * s) - (p21 + d21 * t)
+    g2 = (p12 + d12 * s) - (p22 + d22 * t)
+    return math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+
+
+@njit(inline="always")
+def _centre_gap(centre: np.ndarray, a: int, b: int) -> float:
+    """|c_a - c_b| [m]."""
+    g0, g1, g2 = (
+        centre[a, 0] - centre[b, 0],
+        centre[a, 1] - centre[b, 1],
+        centre[a, 2] - centre[b, 2],
+    )
+    return math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+
+
+@njit(_CLOSEST, cache=True)
+def closest(
+    rotations: np.ndarray,
+    origins: np.ndarray,
+    carrier: np.ndarray,
+    p_local: np.ndarray,
+    z_local: np.ndarray,
+    half: np.ndarray,
+    radius: np.ndarray,
+    sphere: np.ndarray,
+    obstacle_centres: np.ndarray,
+    obstacle_radii: np.ndarray,
+    self_pairs: np.ndarray,
+    refine: float,
+    overall: bool,
+    w_value: np.ndarray,
+    w_pair: np.ndarray,
+    s_value: np.ndarray,
+    s_pair: np.ndarray,
+    coal: np.ndarray,
+) -> None:
+    """:meth:`~synth.physics.proximity.BatchedShapes.closest` into the (m,) outputs (see
+    there; the same narrowing of the self pairs by their centres)."""
+    n_bodies, n_obstacles, n_pairs = len(carrier), len(obstacle_radii), len(self_pairs)
+    centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
+    low = np.empty(n_pairs)
+    for k in range(origins.shape[2]):
+        _poses(rotations, origins, k, carrier, p_local, z_local, centre, axis)
+        best, which, inside = np.inf, -1, False
+        for b in range(n_bodies):
+            for j in range(n_obstacles):
+                d, into = _obstacle_value(
+                    centre,
+                    axis,
+                    b,
+                    half[b],
+                    radius[b],
+                    sphere[b],
+                    obstacle_centres[j],
+                    obstacle_radii[j],
+                )
+                inside |= into
+                if which < 0 or d < best:
+                    best, which = d, b * n_obstacles + j
+        w_value[k], w_pair[k] = best, which
+        if n_pairs == 0:
+            s_value[k], s_pair[k], coal[k] = np.inf, -1, inside
+            continue
+        cut = np.inf
+        for p in range(n_pairs):
+            a, b = self_pairs[p, 0], self_pairs[p, 1]
+            between = _centre_gap(centre, a, b)
+            radii = radius[a] + radius[b]
+            low[p] = between - radii - (half[a] + half[b])
+            cut = min(cut, between - radii)
+        if overall:
+            cut = min(cut, best)
+        best, which = np.inf, 0
+        for p in range(n_pairs):
+            if low[p] <= cut:
+                a, b = self_pairs[p, 0], self_pairs[p, 1]
+                d = _segment_distance(centre, axis, half, a, b) - radius[a] - radius[b]
+                if d < best:
+                    best, which = d, p
+        s_value[k], s_pair[k], coal[k] = best, which, inside or best <= refine

@@ -1,0 +1,117 @@
+"""The numpy closed forms that :mod:`synth.physics.kernels` replaced, kept as the reference
+the kernels must equal bit for bit (``tests/test_kernels.py``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from synth.physics.proximity import BatchedShapes
+
+
+def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Dot products over the coordinate axis -2 of (..., 3, m) arrays."""
+    return u[..., 0, :] * v[..., 0, :] + u[..., 1, :] * v[..., 1, :] + u[..., 2, :] * v[..., 2, :]
+
+
+def cylinder_point_distance(
+    v: np.ndarray, axis: np.ndarray, half: np.ndarray, radius: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(distance from points to solid cylinders [m], whether each point is inside); v: points
+    less the cylinders' centres (..., 3, m), axis: unit axes, half-lengths and radii [m]."""
+    x = _dot(v, axis)
+    w = v - x[..., None, :] * axis
+    y = np.sqrt(_dot(w, w))
+    over, out = np.abs(x) - half, y - radius
+    inside = (over <= 0.0) & (out <= 0.0)
+    d = np.where(over <= 0.0, out, np.where(out <= 0.0, over, np.hypot(over, out)))
+    return d, inside
+
+
+def segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Distance [m] between segments p1-q1 and p2-q2, points (..., 3, m); the second may be a
+    point (p2 = q2), the first has positive length."""
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a, e, b, c, f = _dot(d1, d1), _dot(d2, d2), _dot(d1, d2), _dot(d1, r), _dot(d2, r)
+    point = e <= 1e-18
+    e_safe = np.where(point, 1.0, e)
+    denom = a * e - b * b
+    skew = denom > 1e-14 * a * e_safe
+    s = np.where(skew, np.clip((b * f - c * e) / np.where(skew, denom, 1.0), 0.0, 1.0), 0.0)
+    t = (b * s + f) / e_safe
+    s = np.where(t < 0.0, -c / a, np.where(t > 1.0, (b - c) / a, s))
+    s, t = np.clip(s, 0.0, 1.0), np.clip(t, 0.0, 1.0)
+    s = np.where(point, np.clip(-c / a, 0.0, 1.0), s)
+    t = np.where(point, 0.0, t)
+    gap = (p1 + d1 * s[..., None, :]) - (p2 + d2 * t[..., None, :])
+    return np.sqrt(_dot(gap, gap))
+
+
+def poses(
+    shapes: BatchedShapes, rotations: np.ndarray, origins: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Centres and axes (B, 3, m) of the bodies from the joints' child frames."""
+    m = origins.shape[-1]
+    R = np.concatenate([np.broadcast_to(np.eye(3)[None, :, :, None], (1, 3, 3, m)), rotations])
+    p = np.concatenate([np.zeros((1, 3, m)), origins])
+    Rb, pb = R[shapes.carrier + 1], p[shapes.carrier + 1]
+    centre = np.einsum("bijm,bj->bim", Rb, shapes.p_local) + pb
+    axis = np.einsum("bijm,bj->bim", Rb, shapes.R_local[:, :, 2])
+    return centre, axis
+
+
+def _world(
+    shapes: BatchedShapes, centre: np.ndarray, axis: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    m = centre.shape[-1]
+    v = shapes.obstacle_centres[None, :, :, None] - centre[:, None]  # (B, O, 3, m)
+    d, inside = cylinder_point_distance(
+        v, axis[:, None], shapes.half[:, None, None], shapes.radius[:, None, None]
+    )
+    ball = np.sqrt(_dot(v, v)) - shapes.radius[:, None, None]
+    d = np.where(shapes.sphere[:, None, None], ball, d) - shapes.obstacle_radii[None, :, None]
+    inside &= ~shapes.sphere[:, None, None]
+    return d.reshape(-1, m), np.asarray(inside.reshape(-1, m).any(axis=0))
+
+
+def _segments(
+    shapes: BatchedShapes,
+    centre: np.ndarray,
+    axis: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    k: np.ndarray,
+) -> np.ndarray:
+    ca, cb = centre[a, :, k].T, centre[b, :, k].T  # (3, N)
+    xa = axis[a, :, k].T * shapes.half[a]
+    xb = axis[b, :, k].T * shapes.half[b]
+    return segment_distance(ca - xa, ca + xa, cb - xb, cb + xb)
+
+
+def closest(
+    shapes: BatchedShapes, rotations: np.ndarray, origins: np.ndarray, overall: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`BatchedShapes.closest` in numpy."""
+    centre, axis = poses(shapes, rotations, origins)
+    m = centre.shape[-1]
+    world, coal = _world(shapes, centre, axis)
+    if len(world):
+        w_pair = np.argmin(world, axis=0)
+        w_value = world[w_pair, np.arange(m)]
+    else:
+        w_pair, w_value = np.full(m, -1), np.full(m, np.inf)
+    if not len(shapes.self_pairs):
+        return w_value, w_pair, np.full(m, np.inf), np.full(m, -1), coal
+    a, b = shapes.self_pairs[:, 0], shapes.self_pairs[:, 1]
+    gap = centre[a] - centre[b]  # (P, 3, m)
+    between = np.sqrt(_dot(gap, gap))
+    radii = (shapes.radius[a] + shapes.radius[b])[:, None]
+    low = between - radii - (shapes.half[a] + shapes.half[b])[:, None]
+    high = between - radii
+    cut = high.min(axis=0)
+    pair, k = np.nonzero(low <= (np.minimum(cut, w_value) if overall else cut))
+    values = np.full(low.shape, np.inf)
+    a, b = shapes.self_pairs[pair, 0], shapes.self_pairs[pair, 1]
+    values[pair, k] = _segments(shapes, centre, axis, a, b, k) - shapes.radius[a] - shapes.radius[b]
+    s_pair = np.argmin(values, axis=0)
+    s_value = values[s_pair, np.arange(m)]
+    return w_value, w_pair, s_value, s_pair, coal | (s_value <= shapes.refine)
