@@ -115,3 +115,34 @@ def closest(
     s_pair = np.argmin(values, axis=0)
     s_value = values[s_pair, np.arange(m)]
     return w_value, w_pair, s_value, s_pair, coal | (s_value <= shapes.refine)
+
+
+def values(
+    shapes: BatchedShapes, rotations: np.ndarray, origins: np.ndarray, floor: float | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`BatchedShapes.values` in numpy."""
+    centre, axis = poses(shapes, rotations, origins)
+    world, coal = _world(shapes, centre, axis)
+    if len(shapes.self_pairs):
+        a, b = shapes.self_pairs[:, 0], shapes.self_pairs[:, 1]
+        radii = (shapes.radius[a] + shapes.radius[b])[:, None]
+        if floor is None:
+            ha, hb = shapes.half[a][:, None, None], shapes.half[b][:, None, None]
+            ca, cb, xa, xb = centre[a], centre[b], axis[a] * ha, axis[b] * hb
+            own = segment_distance(ca - xa, ca + xa, cb - xb, cb + xb) - radii
+        else:
+            gap = centre[a] - centre[b]  # (P, 3, m)
+            own = np.sqrt(_dot(gap, gap)) - radii - (shapes.half[a] + shapes.half[b])[:, None]
+            pair, k = np.nonzero(own <= max(floor, shapes.refine) + 1e-9)
+            own[pair, k] = _segments(shapes, centre, axis, a[pair], b[pair], k) - radii[pair, 0]
+        coal |= (own <= shapes.refine).any(axis=0)
+        world = np.concatenate([world, own])
+    return world.T, coal
+
+
+def obstacle_values(
+    shapes: BatchedShapes, rotations: np.ndarray, origins: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`BatchedShapes.obstacle_values` in numpy."""
+    world, coal = _world(shapes, *poses(shapes, rotations, origins))
+    return world.T, coal

@@ -56,3 +56,10 @@ def test_closest_equals_the_numpy_closed_forms_bit_for_bit(cases):
             _equal(ours, reference.closest(shapes, R, p, overall))
             flagged += int(ours[-1].sum())
     assert flagged > 0  # configurations handed to Coal were among them
+
+
+def test_values_equal_the_numpy_closed_forms_bit_for_bit(cases):
+    for shapes, R, p in cases:
+        for floor in (None, 0.0, 0.01, 0.05, 0.3):
+            _equal(shapes.values(R, p, floor=floor), reference.values(shapes, R, p, floor))
+        _equal(shapes.obstacle_values(R, p), reference.obstacle_values(shapes, R, p))

@@ -7,8 +7,8 @@ import numpy as np
 
 from synth.model.task import Task
 from synth.physics.problem import Problem
-from synth.physics.proximity import cylinder_point_distance, segment_distance
 from synth.physics.robot import Robot
+from tests.proximity_reference import cylinder_point_distance, segment_distance
 from tests.utils import random_compositions
 
 

@@ -24,6 +24,11 @@ _CLOSEST = (
     " float64[:], float64[:], boolean[:], float64[:, :], float64[:], int64[:, :], float64,"
     " boolean, float64[:], int64[:], float64[:], int64[:], boolean[:])"
 )
+_VALUES = (
+    "void(float64[:, :, :, :], float64[:, :, :], int64[:], float64[:, :], float64[:, :],"
+    " float64[:], float64[:], boolean[:], float64[:, :], float64[:], int64[:, :], float64,"
+    " float64, float64[:, :], boolean[:])"
+)
 
 _EYE = np.eye(3)
 """The base's frame (a compile-time constant)."""
@@ -210,3 +215,56 @@ def closest(
                 if d < best:
                     best, which = d, p
         s_value[k], s_pair[k], coal[k] = best, which, inside or best <= refine
+
+
+@njit(_VALUES, cache=True)
+def values(
+    rotations: np.ndarray,
+    origins: np.ndarray,
+    carrier: np.ndarray,
+    p_local: np.ndarray,
+    z_local: np.ndarray,
+    half: np.ndarray,
+    radius: np.ndarray,
+    sphere: np.ndarray,
+    obstacle_centres: np.ndarray,
+    obstacle_radii: np.ndarray,
+    self_pairs: np.ndarray,
+    refine: float,
+    exact_below: float,
+    out: np.ndarray,
+    coal: np.ndarray,
+) -> None:
+    """:meth:`~synth.physics.proximity.BatchedShapes.values` into out (m, B * O + P) and coal
+    (m,): a self pair gets its capsules' distance where the lower bound ``|c_a - c_b| - (r_a
+    + r_b) - (h_a + h_b)`` is at most ``exact_below`` [m] (inf: everywhere), else that bound.
+    """
+    n_bodies, n_obstacles, n_pairs = len(carrier), len(obstacle_radii), len(self_pairs)
+    centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
+    split = n_bodies * n_obstacles
+    for k in range(origins.shape[2]):
+        _poses(rotations, origins, k, carrier, p_local, z_local, centre, axis)
+        inside = False
+        for b in range(n_bodies):
+            for j in range(n_obstacles):
+                d, into = _obstacle_value(
+                    centre,
+                    axis,
+                    b,
+                    half[b],
+                    radius[b],
+                    sphere[b],
+                    obstacle_centres[j],
+                    obstacle_radii[j],
+                )
+                out[k, b * n_obstacles + j] = d
+                inside |= into
+        for p in range(n_pairs):
+            a, b = self_pairs[p, 0], self_pairs[p, 1]
+            radii = radius[a] + radius[b]
+            d = _centre_gap(centre, a, b) - radii - (half[a] + half[b])
+            if d <= exact_below:
+                d = _segment_distance(centre, axis, half, a, b) - radii
+            out[k, split + p] = d
+            inside |= d <= refine
+        coal[k] = inside
