@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from synth.physics.chain import ChainBatch
 from synth.physics.proximity import BatchedShapes
 
 
@@ -146,3 +147,18 @@ def obstacle_values(
     """:meth:`BatchedShapes.obstacle_values` in numpy."""
     world, coal = _world(shapes, *poses(shapes, rotations, origins))
     return world.T, coal
+
+
+def frames(chain: ChainBatch, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`ChainBatch.frames` in numpy."""
+    n, M = chain.n, q.shape[1]
+    R = np.broadcast_to(chain.R[0], (3, 3, M)).copy()
+    p = np.broadcast_to(chain.p[0], (3, M)).copy()
+    rotations = np.empty((n, 3, 3, M))
+    origins = np.empty((n, 3, M))
+    c, s, slide = chain._motions(q)
+    for i in range(n):
+        chain._turn(c[i], s[i], slide[i], R, p)
+        rotations[i], origins[i] = R, p
+        R = chain._next(i, R, p, p)
+    return rotations, origins

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from synth.model.task import Task
+from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.problem import Problem
 from synth.physics.proximity import BatchedShapes
 from synth.physics.robot import Robot
@@ -63,3 +64,20 @@ def test_values_equal_the_numpy_closed_forms_bit_for_bit(cases):
         for floor in (None, 0.0, 0.01, 0.05, 0.3):
             _equal(shapes.values(R, p, floor=floor), reference.values(shapes, R, p, floor))
         _equal(shapes.obstacle_values(R, p), reference.obstacle_values(shapes, R, p))
+
+
+def test_frames_equal_the_numpy_chain_walk_bit_for_bit(library):
+    """One chain at many configurations (the collision model's case) and many chains at one
+    configuration each."""
+    rng = np.random.default_rng(19)
+    specs = [
+        ChainSpec.from_composition(c)
+        for c in random_compositions(library, 12, seed=23, min_dof=5, max_dof=5)
+    ]
+    for spec in specs:
+        chain = ChainBatch.stack([spec])
+        q = rng.uniform(spec.lower, spec.upper, size=(300, spec.n)).T
+        _equal(chain.frames(q), reference.frames(chain, q))
+    chains = ChainBatch.stack(specs, repeat=3)
+    q = rng.uniform(chains.lower, chains.upper)
+    _equal(chains.frames(q), reference.frames(chains, q))

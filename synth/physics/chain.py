@@ -240,18 +240,16 @@ class ChainBatch:
 
         Returns:
             R (n, 3, 3, M) rotations and p (n, 3, M) origins [m] in the base frame: joint i's
-            frame turned by (or slid along z by) q_i.
+            frame turned by (or slid along z by) q_i. The walk is a compiled loop
+            (:func:`synth.physics.kernels.frames`, the same operations as :meth:`_turn` and
+            :meth:`_next`), the cosines and sines numpy's (:meth:`_motions`).
         """
+        from synth.physics import kernels
+
         n, M = self.n, q.shape[1]
-        R = np.broadcast_to(self.R[0], (3, 3, M)).copy()
-        p = np.broadcast_to(self.p[0], (3, M)).copy()
         rotations = np.empty((n, 3, 3, M))
         origins = np.empty((n, 3, M))
-        c, s, slide = self._motions(q)
-        for i in range(n):
-            self._turn(c[i], s[i], slide[i], R, p)
-            rotations[i], origins[i] = R, p
-            R = self._next(i, R, p, p)
+        kernels.frames(*self._motions(q), self.R, self.p, rotations, origins)
         return rotations, origins
 
     def jacobian(self, p_tcp: np.ndarray, origins: np.ndarray, axes: np.ndarray) -> np.ndarray:

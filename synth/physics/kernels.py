@@ -268,3 +268,55 @@ def values(
             out[k, split + p] = d
             inside |= d <= refine
         coal[k] = inside
+
+
+_FRAMES = (
+    "void(float64[:, :], float64[:, :], float64[:, :], float64[:, :, :, :], float64[:, :, :],"
+    " float64[:, :, :, :], float64[:, :, :])"
+)
+
+
+@njit(_FRAMES, cache=True)
+def frames(
+    c: np.ndarray,
+    s: np.ndarray,
+    slide: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+    rotations: np.ndarray,
+    origins: np.ndarray,
+) -> None:
+    """:meth:`~synth.physics.chain.ChainBatch.frames` into rotations (n, 3, 3, m) and origins
+    (n, 3, m): each joint's frame turned by (c, s) about its z axis and slid along it by
+    ``slide`` (all (n, m)), then carried on by the fixed transform after it (R (n+1, 3, 3, M),
+    p (n+1, 3, M) [m], M = m or 1 for one chain at every configuration)."""
+    n, m, one = c.shape[0], c.shape[1], R.shape[3] == 1
+    frame, turned = np.empty((3, 3)), np.empty((3, 3))
+    at = np.empty(3)
+    for k in range(m):
+        kc = 0 if one else k
+        for r in range(3):
+            at[r] = p[0, r, kc]
+            for j in range(3):
+                frame[r, j] = R[0, r, j, kc]
+        for i in range(n):
+            ci, si, sl = c[i, k], s[i, k], slide[i, k]
+            for r in range(3):
+                x, y = frame[r, 0], frame[r, 1]
+                frame[r, 0] = x * ci + y * si
+                frame[r, 1] = y * ci - x * si
+                at[r] = at[r] + frame[r, 2] * sl
+                origins[i, r, k] = at[r]
+                for j in range(3):
+                    rotations[i, r, j, k] = frame[r, j]
+            for r in range(3):  # p + R pf, summed in column order
+                f0, f1, f2 = p[i + 1, 0, kc], p[i + 1, 1, kc], p[i + 1, 2, kc]
+                at[r] = at[r] + (frame[r, 0] * f0 + frame[r, 1] * f1 + frame[r, 2] * f2)
+                for j in range(3):  # R Rf
+                    turned[r, j] = (
+                        0.0
+                        + frame[r, 0] * R[i + 1, 0, j, kc]
+                        + frame[r, 1] * R[i + 1, 1, j, kc]
+                        + frame[r, 2] * R[i + 1, 2, j, kc]
+                    )
+            frame, turned = turned, frame
