@@ -1,11 +1,12 @@
-"""Compiled loops for :class:`~synth.physics.proximity.BatchedShapes` (numba, no fastmath).
+"""Compiled loops for :class:`~synth.physics.proximity.BatchedShapes` and
+:meth:`~synth.physics.chain.ChainBatch.frames` (numba, no fastmath).
 
-Each kernel walks the configurations one at a time and, within one, the bodies, the
-obstacles and the self pairs, with the closed forms of :mod:`synth.physics.proximity`
-written out per coordinate: the same floating-point operations in the same order as the
-numpy expressions they replaced (tested bit for bit against them in
-``tests/test_kernels.py``), without numpy's per-call cost on arrays of a few hundred
-columns. Frames: the base frame throughout; lengths in metres.
+Each kernel walks the configurations one at a time and, within one, the joints, or the
+bodies, the obstacles and the self pairs, with the closed forms of
+:mod:`synth.physics.proximity` written out per coordinate: the same floating-point
+operations in the same order as the numpy expressions they replaced (tested bit for bit
+against them in ``tests/test_kernels.py``), without numpy's per-call cost on arrays of a few
+hundred columns. Frames: the base frame throughout; lengths in metres.
 
 The signatures are explicit, so importing this module compiles the kernels (or loads them
 from numba's on-disk cache): an executor that forks imports it before its workers start
