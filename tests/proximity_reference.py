@@ -149,6 +149,26 @@ def obstacle_values(
     return world.T, coal
 
 
+def _turn(c: np.ndarray, s: np.ndarray, slide: np.ndarray, R: np.ndarray, p: np.ndarray) -> None:
+    """Joint i's frame (R, p) to its child frame, in place: turned about z by the angle of
+    (c, s), slid along z by ``slide`` (x' = x c + y s, y' = y c - x s)."""
+    scaled = R[:, :2] * c  # (x c, y c)
+    crossed = R[:, 1::-1] * s  # (y s, x s)
+    np.add(scaled[:, 0], crossed[:, 0], out=R[:, 0])
+    np.subtract(scaled[:, 1], crossed[:, 1], out=R[:, 1])
+    p += R[:, 2] * slide
+
+
+def _next(
+    chain: ChainBatch, i: int, R: np.ndarray, p: np.ndarray, p_next: np.ndarray
+) -> np.ndarray:
+    """From joint i's child frame (R, p) on by the fixed transform after it: p_next written,
+    the next frame's rotation returned."""
+    Rf, pf = chain.R[i + 1], chain.p[i + 1]
+    np.add(p, (R * pf[None]).sum(axis=1), out=p_next)  # p + R pf, summed in column order
+    return np.einsum("ijm,jkm->ikm", R, Rf)  # R Rf
+
+
 def frames(chain: ChainBatch, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:meth:`ChainBatch.frames` in numpy."""
     n, M = chain.n, q.shape[1]
@@ -158,7 +178,29 @@ def frames(chain: ChainBatch, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     origins = np.empty((n, 3, M))
     c, s, slide = chain._motions(q)
     for i in range(n):
-        chain._turn(c[i], s[i], slide[i], R, p)
+        _turn(c[i], s[i], slide[i], R, p)
         rotations[i], origins[i] = R, p
-        R = chain._next(i, R, p, p)
+        R = _next(chain, i, R, p, p)
     return rotations, origins
+
+
+def walk(
+    chain: ChainBatch, q: np.ndarray, tcp_rotation: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`ChainBatch.pose` (``tcp_rotation``) and ``forward``'s walk in numpy: (R_tcp or
+    the last joint's child rotation, p_tcp, joint origins, joint axes)."""
+    n, M = chain.n, q.shape[1]
+    R = np.broadcast_to(chain.R[0], (3, 3, M)).copy()
+    origins = np.empty((n + 1, 3, M))
+    origins[0] = chain.p[0]
+    axes = np.empty((n, 3, M))
+    c, s, slide = chain._motions(q)
+    for i in range(n):
+        axes[i] = R[:, 2]
+        p = origins[i].copy()
+        _turn(c[i], s[i], slide[i], R, p)
+        if i == n - 1 and not tcp_rotation:
+            np.add(p, (R * chain.p[i + 1][None]).sum(axis=1), out=origins[i + 1])
+        else:
+            R = _next(chain, i, R, p, origins[i + 1])
+    return R, origins[n], origins[:n], axes

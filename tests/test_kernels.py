@@ -81,3 +81,25 @@ def test_frames_equal_the_numpy_chain_walk_bit_for_bit(library):
     chains = ChainBatch.stack(specs, repeat=3)
     q = rng.uniform(chains.lower, chains.upper)
     _equal(chains.frames(q), reference.frames(chains, q))
+
+
+def test_walk_equals_the_numpy_chain_walk_bit_for_bit(library):
+    """``forward`` and ``pose`` (the IK's FK): one chain at many configurations and many
+    chains at one configuration each, 2 to 7 joints, revolute and prismatic."""
+    rng = np.random.default_rng(29)
+    for dof in range(2, 8):
+        specs = [
+            ChainSpec.from_composition(c)
+            for c in random_compositions(library, 8, seed=31 + dof, min_dof=dof, max_dof=dof)
+        ]
+        for spec in specs[:3]:
+            chain = ChainBatch.stack([spec])
+            q = rng.uniform(spec.lower, spec.upper, size=(200, spec.n)).T
+            _equal(chain.pose(q), reference.walk(chain, q, True))
+        chains = ChainBatch.stack(specs, repeat=4)
+        q = rng.uniform(chains.lower, chains.upper)
+        q[:, ::5] = 0.0
+        _equal(chains.pose(q), reference.walk(chains, q, True))
+        p, origins, axes = chains.forward(q)
+        _, p_ref, origins_ref, axes_ref = reference.walk(chains, q, False)
+        _equal((p, origins, axes), (p_ref, origins_ref, axes_ref))

@@ -39,6 +39,7 @@ class KinematicsStage(Stage):
     name = "kinematics"
     batched = True
     title = "generation: kinematics"
+    imports = ("synth.physics.kernels",)  # the batched FK's compiled walk
 
     def evaluate(
         self, candidates: Sequence[Candidate], task: Task, context: Context

@@ -128,6 +128,7 @@ class PathStage(PerCandidateStage):
 
     name = "path"
     title = "obstacle-free path"
+    imports = ("synth.physics.kernels",)  # the batched FK's compiled walk
 
     def evaluate_one(self, candidate: Candidate, task: Task, context: Context) -> Verdict:
         problem = context.problem(candidate.composition, task)

@@ -411,7 +411,8 @@ class StaticStage(Stage):
     name = "static"
     chunk = 64
     title = "generation: static"
-    imports = ("scipy.optimize",)  # the minimax (0.7 s and 42 MB to import)
+    # the minimax (0.7 s and 42 MB to import), the batched FK's compiled walk
+    imports = ("scipy.optimize", "synth.physics.kernels")
 
     def evaluate(
         self, candidates: Sequence[Candidate], task: Task, context: Context

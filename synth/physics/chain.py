@@ -176,19 +176,17 @@ class ChainBatch:
         self, q: np.ndarray, *, tcp_rotation: bool
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The joint frames from the base to the TCP: (R_tcp or the last joint's child
-        rotation when not ``tcp_rotation``, p_tcp, joint origins, joint axes)."""
+        rotation when not ``tcp_rotation``, p_tcp, joint origins, joint axes), walked in a
+        compiled loop (:func:`synth.physics.kernels.walk`: each joint turned about, or slid
+        along, its z axis, then the fixed transform after it), the cosines and sines numpy's
+        (:meth:`_motions`)."""
+        from synth.physics import kernels
+
         n, M = self.n, q.shape[1]
-        R = np.broadcast_to(self.R[0], (3, 3, M)).copy()
+        R = np.empty((3, 3, M))
         origins = np.empty((n + 1, 3, M))  # the last one is the TCP's position
-        origins[0] = self.p[0]
         axes = np.empty((n, 3, M))
-        c, s, slide = self._motions(q)
-        for i in range(n):
-            axes[i] = R[:, 2]
-            p = origins[i].copy()
-            self._turn(c[i], s[i], slide[i], R, p)
-            last = i == n - 1 and not tcp_rotation
-            R = self._next(i, R, p, origins[i + 1], rotation=not last)
+        kernels.walk(*self._motions(q), self.R, self.p, tcp_rotation, R, origins, axes)
         return R, origins[n], origins[:n], axes
 
     def _motions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -198,29 +196,6 @@ class ChainBatch:
         revolute, sliding = self._kinds
         angle = q * revolute
         return np.cos(angle), np.sin(angle), q * sliding
-
-    @staticmethod
-    def _turn(
-        c: np.ndarray, s: np.ndarray, slide: np.ndarray, R: np.ndarray, p: np.ndarray
-    ) -> None:
-        """Joint i's frame (R, p) to its child frame, in place: turned about z by the angle
-        of (c, s), slid along z by ``slide`` (x' = x c + y s, y' = y c - x s)."""
-        scaled = R[:, :2] * c  # (x c, y c)
-        crossed = R[:, 1::-1] * s  # (y s, x s)
-        np.add(scaled[:, 0], crossed[:, 0], out=R[:, 0])
-        np.subtract(scaled[:, 1], crossed[:, 1], out=R[:, 1])
-        p += R[:, 2] * slide
-
-    def _next(
-        self, i: int, R: np.ndarray, p: np.ndarray, p_next: np.ndarray, *, rotation: bool = True
-    ) -> np.ndarray:
-        """From joint i's child frame (R, p) on by the fixed transform after it: p_next is
-        written, the next frame's rotation returned (R itself when not ``rotation``)."""
-        Rf, pf = self.R[i + 1], self.p[i + 1]
-        np.add(p, (R * pf[None]).sum(axis=1), out=p_next)  # p + R pf, summed in column order
-        if not rotation:
-            return R
-        return np.einsum("ijm,jkm->ikm", R, Rf)  # R Rf
 
     def angular_jacobian(self, axes: np.ndarray) -> np.ndarray:
         """Angular velocity columns d omega / d q_i (base frame), shape (n, 3, M): a revolute
@@ -241,8 +216,9 @@ class ChainBatch:
         Returns:
             R (n, 3, 3, M) rotations and p (n, 3, M) origins [m] in the base frame: joint i's
             frame turned by (or slid along z by) q_i. The walk is a compiled loop
-            (:func:`synth.physics.kernels.frames`, the same operations as :meth:`_turn` and
-            :meth:`_next`), the cosines and sines numpy's (:meth:`_motions`).
+            (:func:`synth.physics.kernels.frames`, the same operations as
+            :func:`~synth.physics.kernels.walk`), the cosines and sines numpy's
+            (:meth:`_motions`).
         """
         from synth.physics import kernels
 

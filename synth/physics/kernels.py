@@ -321,3 +321,62 @@ def frames(
                         + frame[r, 2] * R[i + 1, 2, j, kc]
                     )
             frame, turned = turned, frame
+
+
+_WALK = (
+    "void(float64[:, :], float64[:, :], float64[:, :], float64[:, :, :, :], float64[:, :, :],"
+    " boolean, float64[:, :, :], float64[:, :, :], float64[:, :, :])"
+)
+
+
+@njit(_WALK, cache=True)
+def walk(
+    c: np.ndarray,
+    s: np.ndarray,
+    slide: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+    tcp_rotation: bool,
+    last: np.ndarray,
+    origins: np.ndarray,
+    axes: np.ndarray,
+) -> None:
+    """:meth:`~synth.physics.chain.ChainBatch.pose` and ``forward``'s walk into last (3, 3, m),
+    origins (n + 1, 3, m) and axes (n, 3, m): joint i's origin and axis before its motion,
+    the TCP's position as origin n, and the TCP's rotation (``tcp_rotation``) or the last
+    joint's child rotation; the motions (c, s, slide) as in :func:`frames`."""
+    n, m, one = c.shape[0], c.shape[1], R.shape[3] == 1
+    frame, turned = np.empty((3, 3)), np.empty((3, 3))
+    at = np.empty(3)
+    for k in range(m):
+        kc = 0 if one else k
+        for r in range(3):
+            origins[0, r, k] = p[0, r, kc]
+            for j in range(3):
+                frame[r, j] = R[0, r, j, kc]
+        for i in range(n):
+            ci, si, sl = c[i, k], s[i, k], slide[i, k]
+            for r in range(3):
+                axes[i, r, k] = frame[r, 2]
+                x, y = frame[r, 0], frame[r, 1]
+                frame[r, 0] = x * ci + y * si
+                frame[r, 1] = y * ci - x * si
+                at[r] = origins[i, r, k] + frame[r, 2] * sl
+            f0, f1, f2 = p[i + 1, 0, kc], p[i + 1, 1, kc], p[i + 1, 2, kc]
+            for r in range(3):  # p + R pf, summed in column order
+                origins[i + 1, r, k] = at[r] + (
+                    frame[r, 0] * f0 + frame[r, 1] * f1 + frame[r, 2] * f2
+                )
+            if i < n - 1 or tcp_rotation:
+                for r in range(3):  # R Rf
+                    for j in range(3):
+                        turned[r, j] = (
+                            0.0
+                            + frame[r, 0] * R[i + 1, 0, j, kc]
+                            + frame[r, 1] * R[i + 1, 1, j, kc]
+                            + frame[r, 2] * R[i + 1, 2, j, kc]
+                        )
+                frame, turned = turned, frame
+        for r in range(3):
+            for j in range(3):
+                last[r, j, k] = frame[r, j]
