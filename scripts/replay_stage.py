@@ -4,9 +4,9 @@
 that stage starts, so the run's store keeps the candidates that entered it (its pending rows;
 a finished stage's are deleted). ``replay`` then evaluates them in this process, cut into
 the units the runner cuts them into, each unit as a worker handles it, and sums the stage's
-CPU time (``time.process_time``); the outcome of every candidate (passed, reason, and the
-bytes of the candidate it forwards) goes to a JSON file, so that two versions of synth can be
-compared on the same candidates::
+CPU time (``time.process_time``); the outcome of every candidate (passed, reason, and a
+hash of the bytes of the candidate it forwards, its wall times left out) goes to a JSON
+file, so that two versions of synth can be compared on the same candidates::
 
     python scripts/replay_stage.py capture /tmp/in7 --dof 7 --stage path
     python scripts/replay_stage.py replay /tmp/in7 --stage path --out /tmp/after.json
@@ -84,7 +84,7 @@ def replay(args: argparse.Namespace) -> dict[str, Any]:
         for record in outcome.records:
             outcomes[record.index] = [record.passed, record.reason]
         for p in outcome.passed:
-            digest = hashlib.sha256(p.encode()).hexdigest()
+            digest = hashlib.sha256(replace(p, data=_untimed(p.data)).encode()).hexdigest()
             outcomes[p.index] = [True, "", digest]
     entered = sum(len(u.candidates) for u in units)
     print(f"{args.stage}: {len(units)} units, {entered} candidates, {seconds:.2f} s CPU")
@@ -94,6 +94,16 @@ def replay(args: argparse.Namespace) -> dict[str, Any]:
     if args.out:
         args.out.write_text(json.dumps(result))
     return result
+
+
+def _untimed(value: Any) -> Any:
+    """A candidate's data without its wall times (every ``seconds`` entry, e.g. the
+    obstacles stage's per planner): what two runs of the same code give bit for bit."""
+    if isinstance(value, dict):
+        return {k: _untimed(v) for k, v in value.items() if k != "seconds"}
+    if isinstance(value, list):
+        return [_untimed(v) for v in value]
+    return value
 
 
 def compare(args: argparse.Namespace) -> None:
