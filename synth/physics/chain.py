@@ -142,14 +142,18 @@ class ChainBatch:
         return cls(R, p, pris, lower, upper)
 
     def take(self, index: np.ndarray) -> ChainBatch:
-        """The sub-batch of the chains at ``index``."""
-        return ChainBatch(
-            self.R[..., index],
-            self.p[..., index],
-            self.prismatic[:, index],
-            self.lower[:, index],
-            self.upper[:, index],
-        )
+        """The sub-batch of the chains at ``index`` (its fixed transforms taken from
+        :attr:`_fixed` where that was built: R and p are views of it)."""
+        fixed = self.__dict__.get("_fixed")
+        if fixed is None:
+            R, p = self.R[..., index], self.p[..., index]
+        else:
+            fixed = fixed[..., index]
+            R, p = fixed[:, :, :3], fixed[:, :, 3]
+        sub = ChainBatch(R, p, self.prismatic[:, index], self.lower[:, index], self.upper[:, index])
+        if fixed is not None:
+            sub.__dict__["_fixed"] = fixed
+        return sub
 
     def pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """FK of every chain with the TCP's rotation (as :meth:`forward`).
@@ -178,17 +182,20 @@ class ChainBatch:
         """The joint frames from the base to the TCP: (R_tcp or the last joint's child
         rotation when not ``tcp_rotation``, p_tcp, joint origins, joint axes)."""
         n, M = self.n, q.shape[1]
-        R = np.broadcast_to(self.R[0], (3, 3, M)).copy()
+        R = self.R[0].copy() if self.size == M else np.broadcast_to(self.R[0], (3, 3, M)).copy()
         origins = np.empty((n + 1, 3, M))  # the last one is the TCP's position
         origins[0] = self.p[0]
         axes = np.empty((n, 3, M))
         c, s, slide = self._motions(q)
         for i in range(n):
             axes[i] = R[:, 2]
-            p = origins[i].copy()
-            self._turn(c[i], s[i], slide[i], R, p)
-            last = i == n - 1 and not tcp_rotation
-            R = self._next(i, R, p, origins[i + 1], rotation=not last)
+            p = origins[i + 1]
+            np.add(origins[i], R[:, 2] * slide[i], out=p)  # slid along z (turning keeps z)
+            self._turn(c[i], s[i], R)
+            if i == n - 1 and not tcp_rotation:
+                p += (R * self.p[n][None]).sum(axis=1)  # p + R pf, summed in column order
+            else:
+                R = self._next(i, R, p)
         return R, origins[n], origins[:n], axes
 
     def _motions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -200,27 +207,27 @@ class ChainBatch:
         return np.cos(angle), np.sin(angle), q * sliding
 
     @staticmethod
-    def _turn(
-        c: np.ndarray, s: np.ndarray, slide: np.ndarray, R: np.ndarray, p: np.ndarray
-    ) -> None:
-        """Joint i's frame (R, p) to its child frame, in place: turned about z by the angle
-        of (c, s), slid along z by ``slide`` (x' = x c + y s, y' = y c - x s)."""
+    def _turn(c: np.ndarray, s: np.ndarray, R: np.ndarray) -> None:
+        """Joint i's rotation R to its child frame's, in place: turned about z by the angle
+        of (c, s) (x' = x c + y s, y' = y c - x s; z kept)."""
         scaled = R[:, :2] * c  # (x c, y c)
         crossed = R[:, 1::-1] * s  # (y s, x s)
         np.add(scaled[:, 0], crossed[:, 0], out=R[:, 0])
         np.subtract(scaled[:, 1], crossed[:, 1], out=R[:, 1])
-        p += R[:, 2] * slide
 
-    def _next(
-        self, i: int, R: np.ndarray, p: np.ndarray, p_next: np.ndarray, *, rotation: bool = True
-    ) -> np.ndarray:
-        """From joint i's child frame (R, p) on by the fixed transform after it: p_next is
-        written, the next frame's rotation returned (R itself when not ``rotation``)."""
-        Rf, pf = self.R[i + 1], self.p[i + 1]
-        np.add(p, (R * pf[None]).sum(axis=1), out=p_next)  # p + R pf, summed in column order
-        if not rotation:
-            return R
-        return np.einsum("ijm,jkm->ikm", R, Rf)  # R Rf
+    def _next(self, i: int, R: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """From joint i's child frame (R, p) on by the fixed transform (Rf, pf) after it: p
+        becomes p + R pf, in place, and the next frame's rotation R Rf is returned (a view).
+        One product R [Rf | pf] gives both: its last column sums R's columns times pf in
+        column order, as ``(R * pf[None]).sum(axis=1)`` (the same numbers)."""
+        product = np.einsum("ijm,jkm->ikm", R, self._fixed[i + 1])  # R [Rf | pf]
+        p += product[:, 3]
+        return product[:, :3]
+
+    @functools.cached_property
+    def _fixed(self) -> np.ndarray:
+        """The fixed transforms' [R | p] (n+1, 3, 4, M)."""
+        return np.concatenate([self.R, self.p[:, :, None]], axis=2)
 
     def angular_jacobian(self, axes: np.ndarray) -> np.ndarray:
         """Angular velocity columns d omega / d q_i (base frame), shape (n, 3, M): a revolute
@@ -249,9 +256,10 @@ class ChainBatch:
         origins = np.empty((n, 3, M))
         c, s, slide = self._motions(q)
         for i in range(n):
-            self._turn(c[i], s[i], slide[i], R, p)
+            self._turn(c[i], s[i], R)
+            p += R[:, 2] * slide[i]
             rotations[i], origins[i] = R, p
-            R = self._next(i, R, p, p)
+            R = self._next(i, R, p)
         return rotations, origins
 
     def jacobian(self, p_tcp: np.ndarray, origins: np.ndarray, axes: np.ndarray) -> np.ndarray:
