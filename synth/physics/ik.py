@@ -69,6 +69,16 @@ class _Variables:
         # the same numbers as the selection between both branches, one computed.
         self.all_bounded = bool(self.bounded.all())
 
+    def take(self, keep: np.ndarray) -> _Variables:
+        """The variables of the columns ``keep`` (bool, last axis) of batched limits (n, M):
+        the same values as built from the columns' limits, indexed instead of computed."""
+        sub = object.__new__(_Variables)
+        sub.lower, sub.full = self.lower[:, keep], self.full[:, keep]
+        sub.bounded = ~sub.full
+        sub.mid, sub.half = self.mid[:, keep], self.half[:, keep]
+        sub.all_bounded = self.all_bounded or bool(sub.bounded.all())
+        return sub
+
     def to_u(self, q: np.ndarray) -> np.ndarray:
         ratio = np.clip((q - self.mid) / self.half, -1.0, 1.0)
         return np.where(self.bounded, np.arcsin(ratio), q)
@@ -155,7 +165,7 @@ def solve_batch(
             best_u[:, active[stop]], best[active[stop]] = bu[:, stop], bn[stop]
             active = active[keep]
             sub = sub.take(keep)
-            sub_var = _Variables(sub.lower, sub.upper)
+            sub_var = sub_var.take(keep)
             sub_target = sub_target[:, keep] if sub_target.shape[1] > 1 else sub_target
             err, origins, axes, p_tcp, u = (
                 err[:, keep],
@@ -235,7 +245,7 @@ def solve_batch_pose(
         if not keep.all():
             active = active[keep]
             sub = sub.take(keep)
-            sub_var = _Variables(sub.lower, sub.upper)
+            sub_var = sub_var.take(keep)
             e_pos, e_rot, r, rows = e_pos[:, keep], e_rot[:, keep], r[:, keep], rows[:, keep]
             p_tcp, origins, axes, ua = (
                 p_tcp[:, keep],
