@@ -10,7 +10,7 @@ from synth.model.targets import IKSettings, Target
 from synth.model.task import Task
 from synth.physics.ik import seed_rng
 from synth.physics.robot import Robot
-from synth.physics.solutions import sample_solutions, search_solutions
+from synth.physics.solutions import Distinct, sample_solutions, search_solutions
 from synth.physics.torques import Load, holds_payload
 from tests.utils import yourdfpy_tcp
 
@@ -114,3 +114,32 @@ def test_solution_pairs_are_sorted_as_by_their_inf_norm_distance():
         assert len(got) == len(expected)
         assert all(x[0] is y[0] and x[1] is y[1] for x, y in zip(got, expected, strict=True))
     assert solution_pairs((), (np.zeros(3),)) == []
+
+
+def _distinct_by_rows(seen: list[np.ndarray], q: np.ndarray, separation: float) -> bool:
+    """Whether q differs from every row seen by more than ``separation`` in some joint."""
+    return not seen or bool(np.abs(np.array(seen) - q).max(axis=1).min() > separation)
+
+
+def test_distinct_rows_are_those_added_one_by_one_and_the_test_records_nothing():
+    rng = np.random.default_rng(5)
+    separation = 1e-3
+    for trial in range(40):
+        # clusters (the many near each other take numpy's branch) and lone points
+        centres = rng.uniform(-3.0, 3.0, size=(3, 6))
+        near = centres[rng.integers(0, 3, 60)] + rng.uniform(-2e-3, 2e-3, size=(60, 6))
+        Q = np.concatenate([near, rng.uniform(-3.0, 3.0, size=(20, 6))])[rng.permutation(80)]
+        known, rows = Q[: trial % 5 * 4], Q[trial % 5 * 4 :]
+        one, batch = Distinct(6, separation), Distinct(6, separation)
+        seen = list(known)
+        for q in known:
+            one.put(q)
+            batch.put(q)
+        expected = []
+        for k, q in enumerate(rows):
+            assert one.seen(q) == (not _distinct_by_rows(seen, q, separation))
+            if one.add(q):
+                expected.append(k)
+                seen.append(q)
+        assert batch.add_rows(rows) == expected
+        assert not one.add_rows(rows)  # all of them are seen now

@@ -136,7 +136,7 @@ def search_solutions(
         candidates, error = _project(robot, chain, target, settings, q0)
         tried += len(q0)
         best_error = min(best_error, error)
-        fresh = [q for q in candidates if seen.add(q)]
+        fresh = [candidates[k].copy() for k in seen.add_rows(candidates)]
         for start in range(0, len(fresh), VERIFY_BLOCK):
             block = fresh[start : start + VERIFY_BLOCK]
             verified = verify_many(robot, target, np.array(block), settings).tolist()
@@ -210,19 +210,39 @@ class Distinct:
         """Record q (nq,); False when it is within ``separation`` of one seen before."""
         values = q.tolist()
         cell = math.floor(values[0] / self._width)
-        get, separation = self._cells.get, self._separation
-        near = [*get(cell - 1, ()), *get(cell, ()), *get(cell + 1, ())]
-        if len(near) > self.FEW:
-            if np.min(np.max(np.abs(self._q[near] - q), axis=1)) <= separation:
-                return False
-        else:
-            for i in near:
-                if all(
-                    abs(a - b) <= separation for a, b in zip(self._rows[i], values, strict=True)
-                ):
-                    return False
+        if self._seen(q, values, cell):
+            return False
         self._put(q, values, cell)
         return True
+
+    def add_rows(self, Q: np.ndarray) -> list[int]:
+        """:meth:`add` of each row of Q (k, nq), in order: the rows recorded (those not within
+        ``separation`` of one seen before, nor of an earlier row recorded)."""
+        width, fresh = self._width, []
+        for k, values in enumerate(Q.tolist()):
+            cell = math.floor(values[0] / width)
+            if not self._seen(Q[k], values, cell):
+                self._put(Q[k], values, cell)
+                fresh.append(k)
+        return fresh
+
+    def seen(self, q: np.ndarray) -> bool:
+        """q (nq,) is within ``separation`` of one recorded (q is not recorded)."""
+        values = q.tolist()
+        return self._seen(q, values, math.floor(values[0] / self._width))
+
+    def _seen(self, q: np.ndarray, values: list[float], cell: int) -> bool:
+        get, separation = self._cells.get, self._separation
+        near = [*get(cell - 1, ()), *get(cell, ()), *get(cell + 1, ())]
+        if not near:
+            return False
+        if len(near) > self.FEW:
+            return bool(np.min(np.max(np.abs(self._q[near] - q), axis=1)) <= separation)
+        rows = self._rows
+        for i in near:
+            if all(abs(a - b) <= separation for a, b in zip(rows[i], values, strict=True)):
+                return True
+        return False
 
     def put(self, q: np.ndarray) -> None:
         """Record q without the test."""
@@ -240,8 +260,9 @@ class Distinct:
 
 def _project(
     robot: Robot, chain: ChainSpec, target: Target, settings: IKSettings, q0: np.ndarray
-) -> tuple[list[np.ndarray], float]:
-    """IK from every start (k, nq): (converged configurations, smallest position error [m]).
+) -> tuple[np.ndarray, float]:
+    """IK from every start (k, nq): (converged configurations (c, nq) in the starts' order,
+    smallest position error [m]).
 
     Runs batched on the chain; a target with an orientation then goes through the 6-D screen
     (:func:`synth.physics.ik.solve_batch_pose`) from each start's position solution (or the
@@ -251,11 +272,11 @@ def _project(
     q, err, ok = solve_batch(batch, target.position, q0.T, settings)
     best = float(err.min())
     if target.rotation is None:
-        return [q[:, i].copy() for i in np.flatnonzero(ok)], best
+        return q.T[ok], best
     order = np.argsort(err, kind="stable")
     starts = np.where(ok[None], q, q0.T)[:, order]
     q6, pos, _, ok6 = solve_batch_pose(batch, target, starts, settings)
-    return [q6[:, i].copy() for i in np.flatnonzero(ok6)], min(best, float(pos.min()))
+    return q6.T[ok6], min(best, float(pos.min()))
 
 
 def _walk(

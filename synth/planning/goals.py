@@ -208,7 +208,9 @@ def walk_to_valid(
     robot = checker.robot
     chain = chain_of(robot)
     pool = [(checker.violation(q), q) for q in known]
-    seen = np.array(list(known)).reshape(-1, robot.nq)
+    seen = Distinct(robot.nq, 1e-3)  # the known and new ones, as the solution search's
+    for q in known:
+        seen.put(q)
     valid: list[np.ndarray] = []
     invalid: list[np.ndarray] = []
     starts = 0
@@ -223,11 +225,9 @@ def walk_to_valid(
         starts += origins.shape[1]
         for m in np.flatnonzero(ok):
             qm = q[:, m].copy()
-            if len(seen) and np.abs(seen - qm).max(axis=1).min() <= 1e-3:
+            if seen.seen(qm) or not verify(robot, target, qm, settings)[0]:
                 continue
-            if not verify(robot, target, qm, settings)[0]:
-                continue
-            seen = np.vstack([seen, qm])
+            seen.put(qm)
             score = checker.violation(qm)
             pool.append((score, qm))
             (valid if score == 0.0 else invalid).append(qm)
@@ -287,5 +287,5 @@ def _merge(
     kept = Distinct(len(more[0]), separation)
     for q in out:
         kept.put(q)
-    out.extend(q for q in more if kept.add(q))
+    out.extend(more[k] for k in kept.add_rows(np.array(more)))
     return out
