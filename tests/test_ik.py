@@ -8,7 +8,7 @@ import pytest
 from synth.model.composition import parse_composition
 from synth.model.targets import IKSettings, Target
 from synth.physics.chain import ChainBatch, ChainSpec
-from synth.physics.ik import draw_seeds, seed_rng, solve, solve_batch, verify
+from synth.physics.ik import _solve_sym3, draw_seeds, seed_rng, solve, solve_batch, verify
 from synth.physics.robot import Robot
 from tests.utils import random_compositions
 
@@ -126,3 +126,32 @@ def test_batch_and_pinocchio_solvers_agree_on_reachability(library, seed):
         _, _, ok = solve_batch(ChainBatch.stack([spec], 8), target, seeds.T, SETTINGS)
         reference = solve(robot, Target(target), SETTINGS, seeds=seeds)
         assert bool(ok.any()) == bool(reference)
+
+
+def _sym3_written_out(A: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """The adjugate solve of (3, 3, M) symmetric systems, term by term."""
+    a, b, c, d, e, f = A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2]
+    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
+    inv_det = 1.0 / (a * c00 + b * c01 + c * c02)
+    return np.stack(
+        [
+            (c00 * r[0] + c01 * r[1] + c02 * r[2]) * inv_det,
+            (c01 * r[0] + c11 * r[1] + c12 * r[2]) * inv_det,
+            (c02 * r[0] + c12 * r[1] + c22 * r[2]) * inv_det,
+        ]
+    )
+
+
+def test_the_batched_3x3_solve_equals_the_written_out_adjugate_bit_for_bit():
+    rng = np.random.default_rng(4)
+    for M in (1, 3, 40, 129):
+        for _ in range(50):
+            J = rng.standard_normal((6, 3, M)) * rng.uniform(0.01, 3.0)
+            A = (J[:, :, None, :] * J[:, None, :, :]).sum(axis=0)
+            for i in range(3):
+                A[i, i] += 1e-4
+            r = rng.standard_normal((3, M))
+            y = _solve_sym3(A, r)
+            assert y.tobytes() == _sym3_written_out(A, r).tobytes()
+            assert np.allclose(np.einsum("ijm,jm->im", A, y), r, atol=1e-6)

@@ -107,19 +107,28 @@ def _cap(du: np.ndarray, axis: int) -> np.ndarray:
 # ------------------------------------------------------------------ batched (screen)
 
 
+_COFACTOR_TERMS = (  # rows of A (3, 3) flattened: cofactor = A[i] A[j] - A[k] A[l]
+    np.array([4, 2, 1, 0, 1, 0]),
+    np.array([8, 5, 5, 8, 2, 4]),
+    np.array([5, 1, 2, 2, 0, 1]),
+    np.array([5, 8, 4, 2, 5, 1]),
+)
+_SYMMETRIC = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])  # (c00 c01 c02 c11 c12 c22) -> 3 x 3
+
+
 def _solve_sym3(A: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Solve (3, 3, M) symmetric positive definite systems A y = r (r: (3, M))."""
-    a, b, c, d, e, f = A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2]
-    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
-    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
-    inv_det = 1.0 / (a * c00 + b * c01 + c * c02)
-    return np.stack(
-        [
-            (c00 * r[0] + c01 * r[1] + c02 * r[2]) * inv_det,
-            (c01 * r[0] + c11 * r[1] + c12 * r[2]) * inv_det,
-            (c02 * r[0] + c12 * r[1] + c22 * r[2]) * inv_det,
-        ]
-    )
+    """Solve (3, 3, M) symmetric positive definite systems A y = r (r: (3, M)) by the
+    adjugate of A's upper triangle (a, b, c; d, e; f): cofactors c00 = d f - e e,
+    c01 = c e - b f, c02 = b e - c d, c11 = a f - c c, c12 = b c - a e, c22 = a d - b b, all
+    six in one product each, det = a c00 + b c01 + c c02 and y_i = (c_i0 r0 + c_i1 r1 +
+    c_i2 r2) / det, each sum in that order (the same numbers as written out term by term)."""
+    F = A.reshape(9, -1)
+    i, j, k, m = _COFACTOR_TERMS
+    cofactors = F[i] * F[j] - F[k] * F[m]
+    first = F[:3] * cofactors[:3]
+    inv_det = 1.0 / (first[0] + first[1] + first[2])
+    terms = cofactors[_SYMMETRIC].reshape(3, 3, -1) * r[None]
+    return (terms[:, 0] + terms[:, 1] + terms[:, 2]) * inv_det
 
 
 def solve_batch(
