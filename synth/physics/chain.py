@@ -182,21 +182,24 @@ class ChainBatch:
         """The joint frames from the base to the TCP: (R_tcp or the last joint's child
         rotation when not ``tcp_rotation``, p_tcp, joint origins, joint axes)."""
         n, M = self.n, q.shape[1]
-        R = self.R[0].copy() if self.size == M else np.broadcast_to(self.R[0], (3, 3, M)).copy()
+        # each joint's frame [R | R pf] (the rotation turned in place, its z column the
+        # joint's axis: a turn about z keeps it); the last one is the TCP's
+        frames = np.empty((n + 1, 3, 4, M))
+        frames[0, :, :3] = self.R[0]
         origins = np.empty((n + 1, 3, M))  # the last one is the TCP's position
         origins[0] = self.p[0]
-        axes = np.empty((n, 3, M))
         c, s, slide = self._motions(q)
         for i in range(n):
-            axes[i] = R[:, 2]
-            p = origins[i + 1]
+            R, p = frames[i, :, :3], origins[i + 1]
             np.add(origins[i], R[:, 2] * slide[i], out=p)  # slid along z (turning keeps z)
             self._turn(c[i], s[i], R)
             if i == n - 1 and not tcp_rotation:
                 p += (R * self.p[n][None]).sum(axis=1)  # p + R pf, summed in column order
-            else:
-                R = self._next(i, R, p)
-        return R, origins[n], origins[:n], axes
+            else:  # R [Rf | pf], its last column summed in column order as R pf's
+                np.einsum("ijm,jkm->ikm", R, self._fixed[i + 1], out=frames[i + 1])
+                p += frames[i + 1, :, 3]
+        R_last = frames[n, :, :3] if tcp_rotation else R
+        return R_last, origins[n], origins[:n], frames[:n, :, 2]
 
     def _motions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """cos and sin of each joint's turn and each joint's slide (n, M), for all joints at
