@@ -54,6 +54,8 @@ def test_fused_fixed_transforms_give_the_separate_products_bit_for_bit(library):
         specs = [ChainSpec.from_composition(c) for c in compositions]
         batch = ChainBatch.stack(specs, repeat=5)
         q = np.concatenate([rng.uniform(s.lower, s.upper, size=(5, s.n)) for s in specs]).T
+        q[rng.random(q.shape) < 0.2] = 0.0  # signed zeros through the turns and slides
+        q[rng.random(q.shape) < 0.1] = -0.0
         keep = rng.random(batch.size) < 0.6
         for sub, Q in ((batch, q), (batch.take(keep), q[:, keep])):
             R_ref, p_ref, origins_ref, axes_ref, frames_ref = _reference_walk(sub, Q)

@@ -202,21 +202,21 @@ class ChainBatch:
         return R_last, origins[n], origins[:n], frames[:n, :, 2]
 
     def _motions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """cos and sin of each joint's turn and each joint's slide (n, M), for all joints at
-        once: a prismatic joint turns by 0 * q and a revolute one slides by 0 * q, so cos, sin
-        and the sums are exactly those of each kind alone (bit for bit)."""
+        """cos (n, M) of each joint's turn, its sin and minus its sin (n, 2, M) and each
+        joint's slide (n, M), for all joints at once: a prismatic joint turns by 0 * q and a
+        revolute one slides by 0 * q, so cos, sin and the sums are exactly those of each kind
+        alone (bit for bit)."""
         revolute, sliding = self._kinds
         angle = q * revolute
-        return np.cos(angle), np.sin(angle), q * sliding
+        s = np.sin(angle)
+        return np.cos(angle), np.stack([s, -s], axis=1), q * sliding
 
     @staticmethod
     def _turn(c: np.ndarray, s: np.ndarray, R: np.ndarray) -> None:
         """Joint i's rotation R to its child frame's, in place: turned about z by the angle
-        of (c, s) (x' = x c + y s, y' = y c - x s; z kept)."""
-        scaled = R[:, :2] * c  # (x c, y c)
-        crossed = R[:, 1::-1] * s  # (y s, x s)
-        np.add(scaled[:, 0], crossed[:, 0], out=R[:, 0])
-        np.subtract(scaled[:, 1], crossed[:, 1], out=R[:, 1])
+        of cos c and (sin, -sin) s (x' = x c + y s, y' = y c + x (-s), which is y c - x s bit
+        for bit: negation is exact; z kept)."""
+        np.add(R[:, :2] * c, R[:, 1::-1] * s, out=R[:, :2])
 
     def _next(self, i: int, R: np.ndarray, p: np.ndarray) -> np.ndarray:
         """From joint i's child frame (R, p) on by the fixed transform (Rf, pf) after it: p
