@@ -218,18 +218,12 @@ class ChainBatch:
         for bit: negation is exact; z kept)."""
         np.add(R[:, :2] * c, R[:, 1::-1] * s, out=R[:, :2])
 
-    def _next(self, i: int, R: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """From joint i's child frame (R, p) on by the fixed transform (Rf, pf) after it: p
-        becomes p + R pf, in place, and the next frame's rotation R Rf is returned (a view).
-        One product R [Rf | pf] gives both: its last column sums R's columns times pf in
-        column order, as ``(R * pf[None]).sum(axis=1)`` (the same numbers)."""
-        product = np.einsum("ijm,jkm->ikm", R, self._fixed[i + 1])  # R [Rf | pf]
-        p += product[:, 3]
-        return product[:, :3]
-
     @functools.cached_property
     def _fixed(self) -> np.ndarray:
-        """The fixed transforms' [R | p] (n+1, 3, 4, M)."""
+        """The fixed transforms' [R | p] (n+1, 3, 4, M): one product R [Rf | pf] from a
+        joint's child frame (R, .) gives the next frame's rotation R Rf and the offset R pf,
+        its last column summing R's columns times pf in column order, as
+        ``(R * pf[None]).sum(axis=1)`` (the same numbers)."""
         return np.concatenate([self.R, self.p[:, :, None]], axis=2)
 
     def angular_jacobian(self, axes: np.ndarray) -> np.ndarray:
@@ -253,16 +247,20 @@ class ChainBatch:
             frame turned by (or slid along z by) q_i.
         """
         n, M = self.n, q.shape[1]
-        R = np.broadcast_to(self.R[0], (3, 3, M)).copy()
-        p = np.broadcast_to(self.p[0], (3, M)).copy()
+        frame = np.empty((3, 4, M))  # joint i's frame [R | .] before its turn
+        frame[:, :3] = self.R[0]
+        p = self.p[0]  # joint i's origin before its slide
         rotations = np.empty((n, 3, 3, M))
         origins = np.empty((n, 3, M))
         c, s, slide = self._motions(q)
         for i in range(n):
+            R = frame[:, :3]
             self._turn(c[i], s[i], R)
-            p += R[:, 2] * slide[i]
-            rotations[i], origins[i] = R, p
-            R = self._next(i, R, p)
+            np.add(p, R[:, 2] * slide[i], out=origins[i])
+            rotations[i] = R
+            if i < n - 1:  # R [Rf | pf]: the next rotation, and R pf summed in column order
+                np.einsum("ijm,jkm->ikm", rotations[i], self._fixed[i + 1], out=frame)
+                p = origins[i] + frame[:, 3]
         return rotations, origins
 
     def jacobian(self, p_tcp: np.ndarray, origins: np.ndarray, axes: np.ndarray) -> np.ndarray:
