@@ -155,3 +155,18 @@ def test_the_batched_3x3_solve_equals_the_written_out_adjugate_bit_for_bit():
             y = _solve_sym3(A, r)
             assert y.tobytes() == _sym3_written_out(A, r).tobytes()
             assert np.allclose(np.einsum("ijm,jm->im", A, y), r, atol=1e-6)
+
+
+def test_every_seed_of_a_batch_ends_as_it_does_alone_bit_for_bit(library):
+    # seeds stop at different iterations: the stopped ones idle in the batch until half of
+    # it has stopped, and none of that may change a running seed's numbers
+    for composition, robot, target in _reachable_targets(library, 4, seed=12):
+        spec = ChainSpec.from_composition(composition)
+        seeds = draw_seeds(robot.lower, robot.upper, 48, seed_rng(3, composition.name)).T
+        q, err, ok = solve_batch(ChainBatch.stack([spec], 48), target, seeds, SETTINGS)
+        for m in range(48):
+            q1, err1, ok1 = solve_batch(
+                ChainBatch.stack([spec]), target, seeds[:, m : m + 1], SETTINGS
+            )
+            assert q[:, m].tobytes() == q1[:, 0].tobytes()
+            assert err[m].tobytes() == err1[0].tobytes() and ok[m] == ok1[0]

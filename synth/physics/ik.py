@@ -151,9 +151,12 @@ def solve_batch(
     var = _Variables(batch.lower, batch.upper)
     best_u = var.to_u(q0)
     best = np.full(M, np.inf)
-    # The state of the seeds still running, compacted (column k is seed active[k]); a seed
-    # that stops hands its best iterate back to best_u and best.
+    # The state of the seeds, compacted (column k is seed active[k]); a seed that stops
+    # hands its best iterate back to best_u and best and idles (its column still computed,
+    # never read again: the columns are independent) until half of the columns idle, then
+    # the running ones are taken out (fewer sub-batches, the same numbers).
     active = np.arange(M)
+    live = np.ones(M, dtype=bool)
     sub, sub_var, sub_target = batch, var, target
     u, bu, bn = best_u.copy(), best_u.copy(), best.copy()
     stall = np.zeros(M, dtype=np.int64)
@@ -166,13 +169,16 @@ def solve_batch(
         bu = np.where(better, u, bu)
         bn = np.where(better, norm, bn)
         stall = np.where(improved, 0, stall + 1)
-        keep = (norm > settings.tolerance) & (stall < settings.patience)
+        keep = live & (norm > settings.tolerance) & (stall < settings.patience)
         if not keep.any():
             break
-        if not keep.all():
-            stop = ~keep
+        stop = live & ~keep
+        if stop.any():
             best_u[:, active[stop]], best[active[stop]] = bu[:, stop], bn[stop]
+            live = keep
+        if 2 * np.count_nonzero(live) <= len(live):
             active = active[keep]
+            live = live[keep]
             sub = sub.take(keep)
             sub_var = sub_var.take(keep)
             sub_target = sub_target[:, keep] if sub_target.shape[1] > 1 else sub_target
@@ -193,7 +199,7 @@ def solve_batch(
         y = _solve_sym3(A, err)
         du = (J * y[None]).sum(axis=1)  # (n, m)
         u = sub_var.wrap(u + _cap(du, axis=0))
-    best_u[:, active], best[active] = bu, bn
+    best_u[:, active[live]], best[active[live]] = bu[:, live], bn[live]
     q = var.to_q(best_u)
     return q, best, best <= settings.tolerance
 
