@@ -69,6 +69,16 @@ class _Variables:
         # the same numbers as the selection between both branches, one computed.
         self.all_bounded = bool(self.bounded.all())
 
+    def take(self, keep: np.ndarray) -> _Variables:
+        """The variables of the columns ``keep`` (bool, last axis) of batched limits (n, M):
+        the same values as built from the columns' limits, indexed instead of computed."""
+        sub = object.__new__(_Variables)
+        sub.lower, sub.full = self.lower[:, keep], self.full[:, keep]
+        sub.bounded = ~sub.full
+        sub.mid, sub.half = self.mid[:, keep], self.half[:, keep]
+        sub.all_bounded = self.all_bounded or bool(sub.bounded.all())
+        return sub
+
     def to_u(self, q: np.ndarray) -> np.ndarray:
         ratio = np.clip((q - self.mid) / self.half, -1.0, 1.0)
         return np.where(self.bounded, np.arcsin(ratio), q)
@@ -97,19 +107,28 @@ def _cap(du: np.ndarray, axis: int) -> np.ndarray:
 # ------------------------------------------------------------------ batched (screen)
 
 
+_COFACTOR_TERMS = (  # rows of A (3, 3) flattened: cofactor = A[i] A[j] - A[k] A[l]
+    np.array([4, 2, 1, 0, 1, 0]),
+    np.array([8, 5, 5, 8, 2, 4]),
+    np.array([5, 1, 2, 2, 0, 1]),
+    np.array([5, 8, 4, 2, 5, 1]),
+)
+_SYMMETRIC = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])  # (c00 c01 c02 c11 c12 c22) -> 3 x 3
+
+
 def _solve_sym3(A: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Solve (3, 3, M) symmetric positive definite systems A y = r (r: (3, M))."""
-    a, b, c, d, e, f = A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2]
-    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
-    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
-    inv_det = 1.0 / (a * c00 + b * c01 + c * c02)
-    return np.stack(
-        [
-            (c00 * r[0] + c01 * r[1] + c02 * r[2]) * inv_det,
-            (c01 * r[0] + c11 * r[1] + c12 * r[2]) * inv_det,
-            (c02 * r[0] + c12 * r[1] + c22 * r[2]) * inv_det,
-        ]
-    )
+    """Solve (3, 3, M) symmetric positive definite systems A y = r (r: (3, M)) by the
+    adjugate of A's upper triangle (a, b, c; d, e; f): cofactors c00 = d f - e e,
+    c01 = c e - b f, c02 = b e - c d, c11 = a f - c c, c12 = b c - a e, c22 = a d - b b, all
+    six in one product each, det = a c00 + b c01 + c c02 and y_i = (c_i0 r0 + c_i1 r1 +
+    c_i2 r2) / det, each sum in that order (the same numbers as written out term by term)."""
+    F = A.reshape(9, -1)
+    i, j, k, m = _COFACTOR_TERMS
+    cofactors = F[i] * F[j] - F[k] * F[m]
+    first = F[:3] * cofactors[:3]
+    inv_det = 1.0 / (first[0] + first[1] + first[2])
+    terms = cofactors[_SYMMETRIC].reshape(3, 3, -1) * r[None]
+    return (terms[:, 0] + terms[:, 1] + terms[:, 2]) * inv_det
 
 
 def solve_batch(
@@ -132,9 +151,12 @@ def solve_batch(
     var = _Variables(batch.lower, batch.upper)
     best_u = var.to_u(q0)
     best = np.full(M, np.inf)
-    # The state of the seeds still running, compacted (column k is seed active[k]); a seed
-    # that stops hands its best iterate back to best_u and best.
+    # The state of the seeds, compacted (column k is seed active[k]); a seed that stops
+    # hands its best iterate back to best_u and best and idles (its column still computed,
+    # never read again: the columns are independent) until half of the columns idle, then
+    # the running ones are taken out (fewer sub-batches, the same numbers).
     active = np.arange(M)
+    live = np.ones(M, dtype=bool)
     sub, sub_var, sub_target = batch, var, target
     u, bu, bn = best_u.copy(), best_u.copy(), best.copy()
     stall = np.zeros(M, dtype=np.int64)
@@ -147,15 +169,18 @@ def solve_batch(
         bu = np.where(better, u, bu)
         bn = np.where(better, norm, bn)
         stall = np.where(improved, 0, stall + 1)
-        keep = (norm > settings.tolerance) & (stall < settings.patience)
+        keep = live & (norm > settings.tolerance) & (stall < settings.patience)
         if not keep.any():
             break
-        if not keep.all():
-            stop = ~keep
+        stop = live & ~keep
+        if stop.any():
             best_u[:, active[stop]], best[active[stop]] = bu[:, stop], bn[stop]
+            live = keep
+        if 2 * np.count_nonzero(live) <= len(live):
             active = active[keep]
+            live = live[keep]
             sub = sub.take(keep)
-            sub_var = _Variables(sub.lower, sub.upper)
+            sub_var = sub_var.take(keep)
             sub_target = sub_target[:, keep] if sub_target.shape[1] > 1 else sub_target
             err, origins, axes, p_tcp, u = (
                 err[:, keep],
@@ -174,7 +199,7 @@ def solve_batch(
         y = _solve_sym3(A, err)
         du = (J * y[None]).sum(axis=1)  # (n, m)
         u = sub_var.wrap(u + _cap(du, axis=0))
-    best_u[:, active], best[active] = bu, bn
+    best_u[:, active[live]], best[active[live]] = bu[:, live], bn[live]
     q = var.to_q(best_u)
     return q, best, best <= settings.tolerance
 
@@ -235,7 +260,7 @@ def solve_batch_pose(
         if not keep.all():
             active = active[keep]
             sub = sub.take(keep)
-            sub_var = _Variables(sub.lower, sub.upper)
+            sub_var = sub_var.take(keep)
             e_pos, e_rot, r, rows = e_pos[:, keep], e_rot[:, keep], r[:, keep], rows[:, keep]
             p_tcp, origins, axes, ua = (
                 p_tcp[:, keep],
