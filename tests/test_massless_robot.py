@@ -1,7 +1,7 @@
 """A robot built without the URDF's inertial elements has the same kinematics, limits and
-torques of TCP wrenches as the one with them, bit for bit (the static stage builds those when
-the task leaves out the modules' weight); the worker's context never hands it to a stage that
-asks for the masses."""
+torques of TCP wrenches as the one with them, bit for bit (the static and path stages build
+those when the task leaves out the modules' weight); the worker's context never hands it to
+a stage that asks for the masses."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from synth.exceptions import ModelError
+from synth.funnel.path import PathStage
 from synth.funnel.stage import Candidate, Context
 from synth.funnel.static import StaticStage
 from synth.model.task import Task
@@ -65,12 +66,13 @@ def test_context_rebuilds_a_massless_robot_when_masses_are_asked(library):
     assert context.robot(second).masses
 
 
-def test_static_stage_builds_massless_robots_only_without_the_modules_weight(library):
+@pytest.mark.parametrize("stage", [StaticStage, PathStage])
+def test_stages_build_massless_robots_only_without_the_modules_weight(library, stage):
     task = Task.default()
     assert not task.module_gravity
     (c,) = random_compositions(library, 1, seed=4, min_dof=4, max_dof=6)
     q = np.zeros(c.dof)
     for t in (task, replace(task, module_gravity=True)):
         context = Context()
-        StaticStage().evaluate([Candidate(c, (q,), (q,))], t, context)
+        stage().evaluate([Candidate(c, (q,), (q,))], t, context)
         assert context.robot(c, masses=False).masses is t.module_gravity

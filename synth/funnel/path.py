@@ -130,7 +130,8 @@ class PathStage(PerCandidateStage):
     title = "obstacle-free path"
 
     def evaluate_one(self, candidate: Candidate, task: Task, context: Context) -> Verdict:
-        problem = context.problem(candidate.composition, task)
+        # Without the modules' weight only wrenches at the TCP load the joints: no masses.
+        problem = context.problem(candidate.composition, task, masses=task.module_gravity)
         if problem.segments > 1:
             return self._sequence(problem, candidate)
         pairs = solution_pairs(candidate.q_start, candidate.q_goal)
