@@ -10,9 +10,14 @@ from synth.model.targets import IKSettings, Target
 from synth.model.task import Task
 from synth.physics.ik import seed_rng
 from synth.physics.robot import Robot
-from synth.physics.solutions import sample_solutions, search_solutions
+from synth.physics.solutions import (
+    SearchItem,
+    sample_solutions,
+    search_solutions,
+    search_solutions_many,
+)
 from synth.physics.torques import Load, holds_payload
-from tests.utils import yourdfpy_tcp
+from tests.utils import random_compositions, yourdfpy_tcp
 
 REDUNDANT = "B-J1-L1-J1-L1-J1-L3-J1-L1-J1-L3-EE1"  # 6 joints, position targets: 3 redundant
 
@@ -114,3 +119,44 @@ def test_solution_pairs_are_sorted_as_by_their_inf_norm_distance():
         assert len(got) == len(expected)
         assert all(x[0] is y[0] and x[1] is y[1] for x, y in zip(got, expected, strict=True))
     assert solution_pairs((), (np.zeros(3),)) == []
+
+
+def test_searches_in_lockstep_find_what_each_finds_alone(library):
+    """Several compositions' searches batched round by round (different chains and joint
+    counts, starts, predicates, a target some cannot reach) give each search's own result,
+    bit for bit."""
+    task = Task.default()
+    target, settings = task.target(task.goal), task.ik_settings(task.goal)
+    compositions = [parse_composition(REDUNDANT, library)]
+    compositions += random_compositions(library, 7, seed=3, min_dof=4, max_dof=7)
+    robots = [Robot.from_composition(c) for c in compositions]
+    assert len({r.nq for r in robots}) > 1
+
+    def item(k: int, robot: Robot) -> SearchItem:
+        starts = tuple(
+            np.random.default_rng(k).uniform(robot.lower, robot.upper, (k % 3, robot.nq))
+        )
+        accept = (lambda q: holds_payload(robot, Load.of(task), q)) if k % 2 else None
+        return SearchItem(robot, seed_rng(task.seed, f"{k}"), 3 + k, starts, accept)
+
+    together = search_solutions_many(
+        [item(k, r) for k, r in enumerate(robots)], target, settings, seeds=8, rounds=2
+    )
+    for k, (robot, found) in enumerate(zip(robots, together, strict=True)):
+        it = item(k, robot)
+        alone = search_solutions(
+            robot,
+            target,
+            settings,
+            it.rng,
+            it.count,
+            starts=it.starts,
+            accept=it.accept,
+            seeds=8,
+            rounds=2,
+        )
+        assert (found.tried, found.best_error) == (alone.tried, alone.best_error)
+        for a, b in ((found.accepted, alone.accepted), (found.rejected, alone.rejected)):
+            assert len(a) == len(b)
+            assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert any(f.accepted for f in together) and any(not f.verified for f in together)

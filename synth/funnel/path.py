@@ -13,12 +13,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from synth.funnel.stage import Candidate, Context, PerCandidateStage, Verdict
+from synth.funnel.stage import Candidate, Context, Stage, Verdict
 from synth.model.task import Task
 from synth.physics.ik import distinct, seed_rng
 from synth.physics.path import JointPath
 from synth.physics.problem import Problem
-from synth.physics.solutions import search_solutions, solution_pairs
+from synth.physics.solutions import SearchItem, search_solutions_many, solution_pairs
 
 SEARCH_COUNT = 8
 """Further solutions holding the payload searched per target when every kept pair fails."""
@@ -30,21 +30,40 @@ def more_solutions(problem: Problem, candidate: Candidate) -> list[tuple[np.ndar
     """Up to SEARCH_COUNT further solutions at every goal that hold its loads, from a search
     of each goal's solution set (random seeds and null-space walks,
     :func:`synth.physics.solutions.search_solutions`) seeded by the composition's own generator."""
-    rng = seed_rng(problem.seed, f"{candidate.name}:path sets")
-    found = []
-    for goal, kept in zip(problem.goals, candidate.solutions, strict=True):
-        search = search_solutions(
-            problem.robot,
+    (found,) = more_solutions_many([(problem, candidate)])
+    return found
+
+
+def more_solutions_many(
+    items: Sequence[tuple[Problem, Candidate]],
+) -> list[list[tuple[np.ndarray, ...]]]:
+    """:func:`more_solutions` of several candidates of one task: each goal's searches in
+    lockstep (:func:`synth.physics.solutions.search_solutions_many`: the same solutions as
+    one by one, each from its composition's generator), the goals in order."""
+    if not items:
+        return []
+    rngs = [seed_rng(problem.seed, f"{c.name}:path sets") for problem, c in items]
+    found: list[list[tuple[np.ndarray, ...]]] = [[] for _ in items]
+    for goal in items[0][0].goals:  # the task's: the same for every candidate
+        searches = search_solutions_many(
+            [
+                SearchItem(
+                    problem.robot,
+                    rng,
+                    SEARCH_COUNT + len(c.solutions[goal.index]),
+                    c.solutions[goal.index],
+                    functools.partial(problem.holds_at, goal.index),
+                )
+                for (problem, c), rng in zip(items, rngs, strict=True)
+            ],
             goal.target,
             goal.settings,
-            rng,
-            SEARCH_COUNT + len(kept),
-            starts=kept,
-            accept=functools.partial(problem.holds_at, goal.index),
             seeds=2 * SEARCH_COUNT,
             rounds=1,
         )
-        found.append(tuple(q for q in search.accepted if distinct(list(kept), q)))
+        for sets, (_, c), search in zip(found, items, searches, strict=True):
+            kept = list(c.solutions[goal.index])
+            sets.append(tuple(q for q in search.accepted if distinct(kept, q)))
     return found
 
 
@@ -121,19 +140,49 @@ class _Layers:
         )
 
 
-class PathStage(PerCandidateStage):
+@dataclass(frozen=True)
+class _Failed:
+    """A candidate whose kept solution pairs all fail: the pairs, closest first, and the first
+    one's reason from its whole check (None when it failed at its coarse samples)."""
+
+    pairs: list[tuple[np.ndarray, np.ndarray]]
+    first_reason: str | None
+
+
+class PathStage(Stage):
     """Tries solution pairs, closest first, until one cubic path holds limits and torques;
     when every pair of the kept solutions fails, searches more solutions of both targets and
-    tries the new pairs."""
+    tries the new pairs (the searches of a chunk's candidates in lockstep)."""
 
     name = "path"
     title = "obstacle-free path"
+    chunk = 64
 
-    def evaluate_one(self, candidate: Candidate, task: Task, context: Context) -> Verdict:
+    def evaluate(
+        self, candidates: Sequence[Candidate], task: Task, context: Context
+    ) -> list[Verdict]:
         # Without the modules' weight only wrenches at the TCP load the joints: no masses.
-        problem = context.problem(candidate.composition, task, masses=task.module_gravity)
-        if problem.segments > 1:
-            return self._sequence(problem, candidate)
+        masses = task.module_gravity
+        problems = [context.problem(c.composition, task, masses=masses) for c in candidates]
+        verdicts: dict[int, Verdict] = {}
+        failed: dict[int, _Failed] = {}
+        for i, (problem, c) in enumerate(zip(problems, candidates, strict=True)):
+            if problem.segments > 1:
+                verdicts[i] = self._sequence(problem, c)
+                continue
+            outcome = self._kept(problem, c)
+            if isinstance(outcome, Verdict):
+                verdicts[i] = outcome
+            else:
+                failed[i] = outcome
+        found = more_solutions_many([(problems[i], candidates[i]) for i in failed])
+        for (i, outcome), (new_start, new_goal) in zip(failed.items(), found, strict=True):
+            verdicts[i] = self._searched(problems[i], candidates[i], outcome, new_start, new_goal)
+        return [verdicts[i] for i in range(len(candidates))]
+
+    @staticmethod
+    def _kept(problem: Problem, candidate: Candidate) -> Verdict | _Failed:
+        """The first pair of kept solutions whose path holds, or what the search needs."""
         pairs = solution_pairs(candidate.q_start, candidate.q_goal)
         first_reason: str | None = None  # the first pair's, from its whole check
         for k, (q_s, q_g) in enumerate(pairs):
@@ -145,7 +194,18 @@ class PathStage(PerCandidateStage):
                 return Verdict(
                     True, "", candidate.but(path=path, data={"path_peak_ratio": round(peak, 6)})
                 )
-        new_start, new_goal = more_solutions(problem, candidate)
+        return _Failed(pairs, first_reason)
+
+    @staticmethod
+    def _searched(
+        problem: Problem,
+        candidate: Candidate,
+        failed: _Failed,
+        new_start: tuple[np.ndarray, ...],
+        new_goal: tuple[np.ndarray, ...],
+    ) -> Verdict:
+        """The verdict from the closest new pairs of the searched solutions."""
+        pairs = failed.pairs
         starts, goals = candidate.q_start + new_start, candidate.q_goal + new_goal
         tried = set((a.tobytes(), b.tobytes()) for a, b in pairs)
         extra = [
@@ -164,6 +224,7 @@ class PathStage(PerCandidateStage):
                 return Verdict(
                     True, "", candidate.but(q_start=starts, q_goal=goals, path=path, data=data)
                 )
+        first_reason = failed.first_reason
         if first_reason is None:  # every pair failed; the first at its coarse samples
             first_reason = problem.check_path(JointPath.cubic(*pairs[0]))[1] if pairs else ""
         tried_text = (

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,6 +122,94 @@ def search_solutions(
     Returns:
         The accepted and refused solutions, the number of IK starts and the best error.
     """
+    item = SearchItem(robot, rng, count, tuple(starts), accept)
+    (found,) = search_solutions_many(
+        [item], target, settings, seeds=seeds, rounds=rounds, step=step, separation=separation
+    )
+    return found
+
+
+@dataclass(frozen=True)
+class SearchItem:
+    """One search of :func:`search_solutions_many` (the arguments of :func:`search_solutions`
+    that differ between compositions)."""
+
+    robot: Robot
+    rng: np.random.Generator
+    count: int
+    starts: tuple[npt.ArrayLike, ...] = ()
+    accept: Accept | None = None
+
+
+Projection = tuple[list[np.ndarray], float]
+"""The IK of a round's starts: converged configurations, smallest position error [m]."""
+
+
+def search_solutions_many(
+    items: Sequence[SearchItem],
+    target: Target,
+    settings: IKSettings,
+    *,
+    seeds: int = 32,
+    rounds: int = 3,
+    step: tuple[float, float] = (0.2, 1.0),
+    separation: float = 1e-3,
+) -> list[SolutionSearch]:
+    """:func:`search_solutions` of several compositions at one target, in lockstep: the
+    searches' rounds run together, a round's starts of every search in one batched IK per
+    number of joints (its columns are independent, so each search finds what it finds alone,
+    bit for bit). Each search draws from its own generator."""
+    steps = [
+        _search_steps(
+            item.robot,
+            target,
+            settings,
+            item.rng,
+            item.count,
+            item.starts,
+            item.accept,
+            seeds,
+            rounds,
+            step,
+            separation,
+        )
+        for item in items
+    ]
+    found: dict[int, SolutionSearch] = {}
+    pending: dict[int, np.ndarray] = {}
+
+    def advance(k: int, projection: Projection | None) -> None:
+        try:
+            pending[k] = next(steps[k]) if projection is None else steps[k].send(projection)
+        except StopIteration as stop:
+            found[k] = stop.value
+
+    for k in range(len(items)):
+        advance(k, None)
+    while pending:
+        starts = dict(pending)
+        pending.clear()
+        chains = {k: chain_of(items[k].robot) for k in starts}
+        for k, projection in _project_many(chains, starts, target, settings).items():
+            advance(k, projection)
+    return [found[k] for k in range(len(items))]
+
+
+def _search_steps(
+    robot: Robot,
+    target: Target,
+    settings: IKSettings,
+    rng: np.random.Generator,
+    count: int,
+    starts: Sequence[npt.ArrayLike],
+    accept: Accept | None,
+    seeds: int,
+    rounds: int,
+    step: tuple[float, float],
+    separation: float,
+) -> Generator[np.ndarray, Projection, SolutionSearch]:
+    """:func:`search_solutions` as a generator: yields each round's starts (k, nq), is sent
+    their IK (:func:`_project_many`), returns the search's result."""
     chain = chain_of(robot)
     accepted: list[np.ndarray] = []
     rejected: list[np.ndarray] = []
@@ -133,7 +221,7 @@ def search_solutions(
     for round_ in range(rounds + 1):
         if len(q0) == 0:
             break
-        candidates, error = _project(robot, chain, target, settings, q0)
+        candidates, error = yield q0
         tried += len(q0)
         best_error = min(best_error, error)
         fresh = [q for q in candidates if seen.add(q)]
@@ -238,24 +326,51 @@ class Distinct:
         self._cells.setdefault(cell, []).append(n)
 
 
-def _project(
-    robot: Robot, chain: ChainSpec, target: Target, settings: IKSettings, q0: np.ndarray
-) -> tuple[list[np.ndarray], float]:
-    """IK from every start (k, nq): (converged configurations, smallest position error [m]).
+def _project_oriented(
+    chain: ChainSpec, target: Target, settings: IKSettings, q0: np.ndarray
+) -> Projection:
+    """IK from every start (k, nq) to a target with an orientation: (converged configurations,
+    smallest position error [m]).
 
-    Runs batched on the chain; a target with an orientation then goes through the 6-D screen
+    The position screen first, batched on the chain, then the 6-D screen
     (:func:`synth.physics.ik.solve_batch_pose`) from each start's position solution (or the
     start, where the position screen did not converge), the closest first.
     """
     batch = ChainBatch.stack([chain], len(q0))
     q, err, ok = solve_batch(batch, target.position, q0.T, settings)
-    best = float(err.min())
-    if target.rotation is None:
-        return [q[:, i].copy() for i in np.flatnonzero(ok)], best
     order = np.argsort(err, kind="stable")
     starts = np.where(ok[None], q, q0.T)[:, order]
     q6, pos, _, ok6 = solve_batch_pose(batch, target, starts, settings)
-    return [q6[:, i].copy() for i in np.flatnonzero(ok6)], min(best, float(pos.min()))
+    return [q6[:, i].copy() for i in np.flatnonzero(ok6)], min(float(err.min()), float(pos.min()))
+
+
+def _project_many(
+    chains: dict[int, ChainSpec],
+    starts: dict[int, np.ndarray],
+    target: Target,
+    settings: IKSettings,
+) -> dict[int, Projection]:
+    """IK from the starts of several searches (``starts[k]``, (k, nq), on ``chains[k]``): for
+    each, (converged configurations, smallest position error [m]). A target with a position
+    alone in one batched IK per number of joints (the columns of each search in a row), one
+    with an orientation search by search (:func:`_project_oriented`)."""
+    if target.rotation is not None:
+        return {k: _project_oriented(chains[k], target, settings, q) for k, q in starts.items()}
+    by_dof: dict[int, list[int]] = {}
+    for k in starts:
+        by_dof.setdefault(chains[k].n, []).append(k)
+    out: dict[int, Projection] = {}
+    for members in by_dof.values():
+        batch = ChainBatch.stack([chains[k] for k in members for _ in range(len(starts[k]))])
+        q0 = np.concatenate([starts[k] for k in members])
+        q, err, ok = solve_batch(batch, target.position, q0.T, settings)
+        first = 0
+        for k in members:
+            columns = slice(first, first + len(starts[k]))
+            first = columns.stop
+            converged = columns.start + np.flatnonzero(ok[columns])
+            out[k] = [q[:, i].copy() for i in converged], float(err[columns].min())
+    return out
 
 
 def _walk(
