@@ -100,3 +100,21 @@ def test_a_coarse_excess_is_a_failure_of_check_path(library):
             assert not check_path(robot, load, path, 0.004)[0]
         seen[coarse] += 1
     assert seen[True] and seen[False]
+
+
+def test_the_batched_levers_are_pinocchios(library):
+    """The certifier's levers of many intervals (its chain, built when first needed) against
+    Pinocchio's of each configuration."""
+    from synth.physics.torques import TorqueCertifier
+
+    rng = np.random.default_rng(37)
+    for composition in random_compositions(library, 10, seed=38, min_dof=2, max_dof=7):
+        robot = Robot.from_composition(composition)
+        certifier = TorqueCertifier(robot, Load(np.array([0.0, 0.0, -50.0]), np.zeros(3)))
+        assert "chain" not in certifier.__dict__
+        Q = rng.uniform(robot.lower, robot.upper, (12, robot.nq))
+        batched = certifier._levers(Q)
+        assert certifier.chain is not None
+        revolute = ~robot.prismatic
+        single = np.array([robot.levers(q) for q in Q])
+        assert np.allclose(batched[:, revolute], single[:, revolute], rtol=0, atol=1e-12)

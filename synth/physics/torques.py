@@ -26,9 +26,10 @@ import numpy as np
 
 from synth.model.task import Task
 from synth.physics.certify import certify
-from synth.physics.chain import ChainBatch, ChainSpec
+from synth.physics.chain import ChainBatch
 from synth.physics.path import JointPath, sample_times
 from synth.physics.robot import Robot
+from synth.physics.solutions import chain_of
 
 LIMIT_RTOL = 1e-9
 """Relative tolerance on torque limits: |tau| <= tau_max (1 + 1e-9) absorbs rounding."""
@@ -142,13 +143,16 @@ class TorqueCertifier:
             else np.zeros(robot.nq)
         )
         self.L = robot.lever_bounds + radius
-        self.chain = (
-            ChainBatch.stack([ChainSpec.from_composition(robot.composition)])
-            if robot.composition
-            else None
-        )
         self.revolute = ~robot.prismatic
         self.limit = robot.effort * (1.0 + LIMIT_RTOL)
+
+    @cached_property
+    def chain(self) -> ChainBatch | None:
+        """The robot's chain for batched levers (built when first needed; None without a
+        composition)."""
+        if self.robot.composition is None:
+            return None
+        return ChainBatch.stack([chain_of(self.robot)])
 
     def _moves(self, dq: np.ndarray, lever: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         turn = dq * self.revolute
