@@ -7,6 +7,7 @@ import pytest
 
 from synth.model.composition import parse_composition
 from synth.model.targets import IKSettings, Target
+from synth.physics import ik
 from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.ik import draw_seeds, seed_rng, solve, solve_batch, verify
 from synth.physics.robot import Robot
@@ -94,6 +95,24 @@ def test_batch_result_does_not_depend_on_batch_neighbours(library):
         ChainBatch.stack(specs[2:3], 4), target, seeds[:, 8:12], SETTINGS
     )
     assert np.array_equal(q_all[:, 8:12], q_one) and np.array_equal(err_all[8:12], err_one)
+
+
+@pytest.mark.parametrize("share", [0.0, 0.3, 1.0])
+def test_batch_result_does_not_depend_on_when_the_state_is_compacted(library, monkeypatch, share):
+    """Stopped seeds computed on until the state is compacted (never: 0; at every stop: 1,
+    the solver before the lazy compaction) give the same iterates and errors bit for bit."""
+    compositions = random_compositions(library, 40, seed=31, min_dof=5, max_dof=5)
+    specs = [ChainSpec.from_composition(c) for c in compositions]
+    rng = np.random.default_rng(32)
+    seeds = np.concatenate([draw_seeds(s.lower, s.upper, 8, rng) for s in specs]).T
+    batch = ChainBatch.stack(specs, 8)
+    for target in (np.array([0.3, -0.5, 0.6]), np.array([1.5, 1.5, 2.0])):
+        default = solve_batch(batch, target, seeds, SETTINGS)
+        assert default[2].any() and not default[2].all()
+        monkeypatch.setattr(ik, "COMPACT_BELOW", share)
+        other = solve_batch(batch, target, seeds, SETTINGS)
+        monkeypatch.undo()
+        assert all(np.array_equal(a, b) for a, b in zip(default, other, strict=True))
 
 
 def test_orientation_target(library):

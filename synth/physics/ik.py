@@ -39,6 +39,9 @@ _DAMPING = 0.1  # lambda = _DAMPING * |e|^2 + _BIAS
 _BIAS = 1e-4  # [m^2]
 _IMPROVEMENT = 1e-2  # relative decrease of the error that counts as progress
 _MAX_STEP = 0.5  # largest |du| per iteration (inf-norm) [rad | m-equivalent]
+COMPACT_BELOW = 0.5
+""":func:`solve_batch` compacts its state when at most this share of its columns still run
+(a copy of each array costs about what an iteration on the stopped columns does)."""
 
 
 def seed_rng(seed: int, name: str) -> np.random.Generator:
@@ -133,11 +136,14 @@ def solve_batch(
     best_u = var.to_u(q0)
     best = np.full(M, np.inf)
     # The state of the seeds still running, compacted (column k is seed active[k]); a seed
-    # that stops hands its best iterate back to best_u and best.
+    # that stops hands its best iterate back to best_u and best. Its column is computed on,
+    # unread (``live`` False), until at most COMPACT_BELOW of the columns still run: then
+    # the state is compacted (a copy of every array; each column's numbers are its own).
     active = np.arange(M)
     sub, sub_var, sub_target = batch, var, target
     u, bu, bn = best_u.copy(), best_u.copy(), best.copy()
     stall = np.zeros(M, dtype=np.int64)
+    live = np.ones(M, dtype=bool)
     for _ in range(settings.max_iterations):
         p_tcp, origins, axes = sub.forward(sub_var.to_q(u))
         err = sub_target - p_tcp
@@ -147,12 +153,15 @@ def solve_batch(
         bu = np.where(better, u, bu)
         bn = np.where(better, norm, bn)
         stall = np.where(improved, 0, stall + 1)
-        keep = (norm > settings.tolerance) & (stall < settings.patience)
-        if not keep.any():
-            break
-        if not keep.all():
-            stop = ~keep
+        keep = live & (norm > settings.tolerance) & (stall < settings.patience)
+        stop = live & ~keep
+        if stop.any():
             best_u[:, active[stop]], best[active[stop]] = bu[:, stop], bn[stop]
+        live = keep
+        running = int(np.count_nonzero(keep))
+        if not running:
+            break
+        if running <= COMPACT_BELOW * len(keep):
             active = active[keep]
             sub = sub.take(keep)
             sub_var = _Variables(sub.lower, sub.upper)
@@ -165,6 +174,7 @@ def solve_batch(
                 u[:, keep],
             )
             norm, bu, bn, stall = norm[keep], bu[:, keep], bn[keep], stall[keep]
+            live = np.ones(running, dtype=bool)
         J = sub.jacobian(p_tcp, origins, axes) * sub_var.dq_du(u)[:, None, :]  # (n, 3, m)
         A = (J[:, :, None, :] * J[:, None, :, :]).sum(axis=0)  # (3, 3, m)
         lam = _DAMPING * norm * norm + _BIAS
@@ -174,7 +184,7 @@ def solve_batch(
         y = _solve_sym3(A, err)
         du = (J * y[None]).sum(axis=1)  # (n, m)
         u = sub_var.wrap(u + _cap(du, axis=0))
-    best_u[:, active], best[active] = bu, bn
+    best_u[:, active[live]], best[active[live]] = bu[:, live], bn[live]
     q = var.to_q(best_u)
     return q, best, best <= settings.tolerance
 
