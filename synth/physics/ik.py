@@ -39,6 +39,9 @@ _DAMPING = 0.1  # lambda = _DAMPING * |e|^2 + _BIAS
 _BIAS = 1e-4  # [m^2]
 _IMPROVEMENT = 1e-2  # relative decrease of the error that counts as progress
 _MAX_STEP = 0.5  # largest |du| per iteration (inf-norm) [rad | m-equivalent]
+COMPACT_BELOW = 0.5
+""":func:`solve_batch` compacts its state when at most this share of its columns still run
+(a copy of each array costs about what an iteration on the stopped columns does)."""
 
 
 def seed_rng(seed: int, name: str) -> np.random.Generator:
@@ -151,15 +154,15 @@ def solve_batch(
     var = _Variables(batch.lower, batch.upper)
     best_u = var.to_u(q0)
     best = np.full(M, np.inf)
-    # The state of the seeds, compacted (column k is seed active[k]); a seed that stops
-    # hands its best iterate back to best_u and best and idles (its column still computed,
-    # never read again: the columns are independent) until half of the columns idle, then
-    # the running ones are taken out (fewer sub-batches, the same numbers).
+    # The state of the seeds still running, compacted (column k is seed active[k]); a seed
+    # that stops hands its best iterate back to best_u and best. Its column is computed on,
+    # unread (``live`` False), until at most COMPACT_BELOW of the columns still run: then
+    # the state is compacted (a copy of every array; each column's numbers are its own).
     active = np.arange(M)
-    live = np.ones(M, dtype=bool)
     sub, sub_var, sub_target = batch, var, target
     u, bu, bn = best_u.copy(), best_u.copy(), best.copy()
     stall = np.zeros(M, dtype=np.int64)
+    live = np.ones(M, dtype=bool)
     for _ in range(settings.max_iterations):
         p_tcp, origins, axes = sub.forward(sub_var.to_q(u))
         err = sub_target - p_tcp
@@ -170,15 +173,15 @@ def solve_batch(
         bn = np.where(better, norm, bn)
         stall = np.where(improved, 0, stall + 1)
         keep = live & (norm > settings.tolerance) & (stall < settings.patience)
-        if not keep.any():
-            break
         stop = live & ~keep
         if stop.any():
             best_u[:, active[stop]], best[active[stop]] = bu[:, stop], bn[stop]
-            live = keep
-        if 2 * np.count_nonzero(live) <= len(live):
+        live = keep
+        running = int(np.count_nonzero(keep))
+        if not running:
+            break
+        if running <= COMPACT_BELOW * len(keep):
             active = active[keep]
-            live = live[keep]
             sub = sub.take(keep)
             sub_var = sub_var.take(keep)
             sub_target = sub_target[:, keep] if sub_target.shape[1] > 1 else sub_target
@@ -190,6 +193,7 @@ def solve_batch(
                 u[:, keep],
             )
             norm, bu, bn, stall = norm[keep], bu[:, keep], bn[keep], stall[keep]
+            live = np.ones(running, dtype=bool)
         J = sub.jacobian(p_tcp, origins, axes) * sub_var.dq_du(u)[:, None, :]  # (n, 3, m)
         A = (J[:, :, None, :] * J[:, None, :, :]).sum(axis=0)  # (3, 3, m)
         lam = _DAMPING * norm * norm + _BIAS
