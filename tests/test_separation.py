@@ -21,6 +21,8 @@ CUT = "B-J1-L3-J2-L2-J1-L1-J1-L1-EE1"
 """A paper-task rejection whose link 2 must cross O1 (the 10x reference never solved it)."""
 NO_START = "B-J1-L3-J2-L2-J1-L3-J1-L1-EE1"
 """One whose every configuration at the start has link 2 in O1."""
+NO_VALID_START = "B-J1-L2-J1-L1-J1-L2-J2-L3-J1-L1-EE1"
+"""One whose start configurations all collide, though the cut does not show it."""
 SURVIVORS = ("B-J1-L2-J2-L1-J1-L3-J1-L1-EE2", "B-J1-L1-J1-L3-J2-L2-J1-L1-EE2")
 
 
@@ -141,3 +143,26 @@ def test_without_the_cut_the_sets_are_searched(library):
     rrtconnect = verdict.candidate.data["obstacles"]["steps"][1]
     assert "separation" not in rrtconnect and rrtconnect["starts"][0] > 0
     assert "found no path within 2000 evaluations" in rrtconnect["reason"]
+
+
+def test_no_goal_set_is_searched_where_no_start_is_valid(library):
+    """A composition whose every start configuration has link 2 in O1, though joints 1 and 2
+    do not cut the start off: the record names the start set alone, and ``synth explain``'s
+    line says so."""
+    from synth.io.results import _cascade_step
+
+    task = Task.default()
+    context = Context()
+    candidate = Candidate(Enumeration(library).parse(NO_VALID_START))
+    for stage in (KinematicsStage(), StaticStage(), PathStage()):
+        (verdict,) = stage.evaluate([candidate], task, context)
+        assert verdict.passed, verdict.reason
+        candidate = verdict.candidate
+    (verdict,) = ObstaclesStage("cascade").evaluate([candidate], task, context)
+    assert not verdict.passed
+    assert "rrtconnect: every start configuration fails: 0 of " in verdict.reason
+    rrtconnect = verdict.candidate.data["obstacles"]["steps"][1]
+    assert rrtconnect["starts"][0] > 0 and rrtconnect["starts"][1] == 0
+    assert "goals" not in rrtconnect
+    line = _cascade_step(2, rrtconnect)
+    assert f"0 of {rrtconnect['starts'][0]} starts valid" in line and "goals" not in line

@@ -405,12 +405,14 @@ class ObstaclesStage(PerCandidateStage):
         if cut is not None:  # no planner can join them: the sets are not searched
             return PlanResult(False, cut.describe(), None), {"separation": cut.to_json()}
         checker = EdgeChecker(problem, k)
+        rng = seed_rng(problem.seed, f"{leg.tag(candidate.name)}:goal sets")
         if not sets:
-            rng = seed_rng(problem.seed, f"{leg.tag(candidate.name)}:goal sets")
             if k == 0:
                 sets.append(configuration_set(checker, problem.goals[0], candidate.q_start, rng))
             else:
                 sets.append(fixed_set(checker, problem.goals[k].label, candidate.q_start[0]))
+        found: dict[str, Any] = {"starts": [sets[0].tried, sets[0].pool]}
+        if sets[0].valid and len(sets) == 1:  # the goal set only where a start is valid
             sets.append(
                 configuration_set(
                     checker,
@@ -420,17 +422,15 @@ class ObstaclesStage(PerCandidateStage):
                     also=None if not leg.sequence else functools.partial(problem.holds_at, k + 1),
                 )
             )
-        starts, goals = sets
-        found: dict[str, Any] = {
-            "starts": [starts.tried, starts.pool],
-            "goals": [goals.tried, goals.pool],
-        }
-        for s in (starts, goals):
+        if len(sets) > 1:
+            found["goals"] = [sets[1].tried, sets[1].pool]
+        for s in sets:
             if not s.valid:
                 found["evaluations"] = checker.evaluations
                 return PlanResult(
                     False, f"every {s.label} configuration fails: {s.describe()}", None
                 ), found
+        starts, goals = sets
         ends = leg.allowed(goals.valid)
         if not ends:
             found["evaluations"] = checker.evaluations

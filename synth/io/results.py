@@ -430,8 +430,12 @@ def _cascade_step(number: int, step: Mapping[str, Any]) -> str:
     """One line per planner of the cascade: outcome, work, start/goal sets."""
     sets = ""
     if "starts" in step:
-        (s_tried, s_valid), (g_tried, g_valid) = step["starts"], step["goals"]
-        sets = f", {s_valid} of {s_tried} starts and {g_valid} of {g_tried} goals valid"
+        s_tried, s_valid = step["starts"]
+        sets = f", {s_valid} of {s_tried} starts"
+        if "goals" in step:  # no goal set is searched where no start is valid
+            g_tried, g_valid = step["goals"]
+            sets += f" and {g_valid} of {g_tried} goals"
+        sets += " valid"
     outcome = "solved" if step["ok"] else f"failed: {step['reason']}"
     segment = f"segment {step['segment']}: " if "segment" in step else ""
     return (
