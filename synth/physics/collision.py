@@ -49,6 +49,7 @@ they come from Coal.
 
 from __future__ import annotations
 
+import functools
 import math
 import operator
 from collections.abc import Sequence
@@ -238,27 +239,26 @@ class CollisionModel:
             raise ValueError("the collision model needs a robot built from a composition")
         self.robot = robot
         self.obstacles = tuple(obstacles)
-        shapes, bodies = self._robot_shapes()
+        shapes, capsules, bodies = self._robot_shapes()
         self.bodies = tuple(bodies)
-        n = len(bodies)
-        module = [b.module for b in bodies]
-        floors = [o.kind == "floor" for o in self.obstacles]
-        obstacle_pairs = [
-            (b, j)
-            for b in range(n)
-            for j in range(len(self.obstacles))
-            if not (floors[j] and module[b] == 0)  # the base stands on the floor
-        ]
-        self_pairs = [
-            (a, b) for a in range(n) for b in range(a + 1, n) if module[b] - module[a] >= 2
-        ]
+        n, k = len(bodies), len(self.obstacles)
+        module = np.array([b.module for b in bodies])
+        floors = np.array([o.kind == "floor" for o in self.obstacles], dtype=bool)
+        # Row-major order (body, then obstacle; first body, then second), as setCollisionPairs
+        # adds them: the base stands on the floor; neighbouring modules are not paired.
+        with_obstacle = ~(floors[None, :] & (module == 0)[:, None])
+        own_map = np.triu(module[None, :] - module[:, None] >= 2, 1)
+        pair_body, pair_obstacle = np.nonzero(with_obstacle)
+        first, second = np.nonzero(own_map)
+        obstacle_pairs = list(zip(pair_body.tolist(), pair_obstacle.tolist(), strict=True))
+        self_pairs = list(zip(first.tolist(), second.tolist(), strict=True))
         self.pairs: list[tuple[int, int]] = obstacle_pairs + [(a, -1 - b) for a, b in self_pairs]
-        cylinders = [b.shape == "cylinder" for b in bodies]
-        self._self_margin = np.array(
-            [SELF_MARGIN if cylinders[a] and cylinders[b] else 0.0 for a, b in self_pairs]
+        cylinders = np.array([b.shape == "cylinder" for b in bodies], dtype=bool)
+        self._self_margin = np.where(cylinders[first] & cylinders[second], SELF_MARGIN, 0.0)
+        gjk = np.array([o.kind in GJK_SHAPES for o in self.obstacles], dtype=bool)
+        self._obstacle_margin = np.where(
+            cylinders[pair_body] & gjk[pair_obstacle], SELF_MARGIN, 0.0
         )
-        gjk = [cylinders[b] and self.obstacles[j].kind in GJK_SHAPES for b, j in obstacle_pairs]
-        self._obstacle_margin = np.where(gjk, SELF_MARGIN, 0.0)
         self.margins = np.concatenate([self._obstacle_margin, self._self_margin])
         """Per pair of :attr:`pairs` [m]: what a certified interval keeps beyond its sweep,
         so that the true distance between samples stays above Coal's GJK error."""
@@ -276,14 +276,13 @@ class CollisionModel:
                     obstacle.geometry(),
                 )
             )
-        for b, j in obstacle_pairs:
-            world.addCollisionPair(pin.CollisionPair(b, n + j))
-        capsules = [_enclosing_capsule(shape) for shape in shapes]
+        world_map = np.zeros((n + k, n + k), dtype=bool)
+        world_map[pair_body, n + pair_obstacle] = True
+        world.setCollisionPairs(world_map)
         own = pin.GeometryModel()
         for capsule in capsules:
             own.addGeometryObject(capsule)
-        for a, b in self_pairs:
-            own.addCollisionPair(pin.CollisionPair(a, b))
+        own.setCollisionPairs(own_map)
         self._world, self._world_data = world, pin.GeometryData(world)
         self._own, self._own_data = own, pin.GeometryData(own)
         # The results' Python objects, taken once: they refer to the data's own results
@@ -330,13 +329,15 @@ class CollisionModel:
         pin.forwardKinematics(robot.model, robot.data, q)
         rotations, origins = chain.frames(q[:, None])
         n = len(self.bodies)
-        carrier = np.array([g.parentJoint - 1 for g in self._shapes])
+        joints = [g.parentJoint for g in self._shapes]
+        carrier = np.array(joints) - 1
         R_local, p_local = np.empty((n, 3, 3)), np.empty((n, 3))
-        for b, g in enumerate(self._shapes):
-            pose = (robot.data.oMi[g.parentJoint] * g.placement).homogeneous
-            R_c, p_c = np.eye(3), np.zeros(3)
-            if carrier[b] >= 0:
-                R_c, p_c = rotations[carrier[b], :, :, 0], origins[carrier[b], :, 0]
+        oMi, base_R, base_p = robot.data.oMi, np.eye(3), np.zeros(3)
+        for b, (g, joint) in enumerate(zip(self._shapes, joints, strict=True)):
+            pose = (oMi[joint] * g.placement).homogeneous
+            R_c, p_c = base_R, base_p
+            if joint > 0:
+                R_c, p_c = rotations[joint - 1, :, :, 0], origins[joint - 1, :, 0]
             R_local[b] = R_c.T @ pose[:3, :3]
             p_local[b] = R_c.T @ (pose[:3, 3] - p_c)
         shapes = BatchedShapes(
@@ -391,12 +392,18 @@ class CollisionModel:
             values[coal_needed] = head.coal(self.robot, Q[coal_needed])
         return values, head.pairs
 
-    def _robot_shapes(self) -> tuple[list[pin.GeometryObject], list[Body]]:
+    def _robot_shapes(
+        self,
+    ) -> tuple[list[pin.GeometryObject], list[pin.GeometryObject], list[Body]]:
         """The modules' URDF collision cylinders, then the TCP sphere, as geometry objects
-        (placed in their carrier joint's frame, as ``pin.buildGeomFromUrdfString`` does)."""
+        (placed in their carrier joint's frame, as ``pin.buildGeomFromUrdfString`` does);
+        the same with each cylinder replaced by the capsule that encloses it (same axis, pose
+        and radius: the self pairs' screen); the bodies. Coal shapes of the same dimensions
+        are shared (:func:`_coal_shape`)."""
         robot, model = self.robot, self.robot.model
         assert robot.composition is not None
         shapes: list[pin.GeometryObject] = []
+        capsules: list[pin.GeometryObject] = []
         bodies: list[Body] = []
         counters = {"joint": 0, "link": 0}
         for shape in robot.bodies:
@@ -407,6 +414,7 @@ class CollisionModel:
             else:
                 label = f"{shape.kind.replace('_', ' ')} ({spec.name})"
             frame = model.frames[shape.frame_id]
+            name = f"body{len(bodies)}"
             bodies.append(
                 Body(
                     len(bodies),
@@ -419,15 +427,12 @@ class CollisionModel:
                     frame.name,
                 )
             )
-            shapes.append(
-                pin.GeometryObject(
-                    f"body{len(bodies) - 1}",
-                    frame.parentJoint,
-                    shape.frame_id,
-                    frame.placement * pin.SE3(shape.T_frame_cylinder),
-                    coal.Cylinder(shape.radius, shape.length),
+            parent, placement = frame.parentJoint, frame.placement * pin.SE3(shape.T_frame_cylinder)
+            for objects, kind in ((shapes, "cylinder"), (capsules, "capsule")):
+                geometry = _coal_shape(kind, shape.radius, shape.length)
+                objects.append(
+                    pin.GeometryObject(name, parent, shape.frame_id, placement, geometry)
                 )
-            )
         end = robot.bodies[-1]
         tcp = model.frames[robot.tcp_frame]
         name = robot.composition.modules[end.module].name
@@ -443,16 +448,16 @@ class CollisionModel:
                 tcp.name,
             )
         )
-        shapes.append(
-            pin.GeometryObject(
-                f"body{len(bodies) - 1}",
-                tcp.parentJoint,
-                robot.tcp_frame,
-                tcp.placement,
-                coal.Sphere(end.radius),
-            )
+        sphere = pin.GeometryObject(
+            f"body{len(bodies) - 1}",
+            tcp.parentJoint,
+            robot.tcp_frame,
+            tcp.placement,
+            _coal_shape("sphere", end.radius, 0.0),
         )
-        return shapes, bodies
+        shapes.append(sphere)
+        capsules.append(sphere)
+        return shapes, capsules, bodies
 
     def _sweep_weights(self) -> np.ndarray:
         """W (n_pairs, nq): a pair's shapes move relative to each other by <= W @ |dq| [m].
@@ -484,19 +489,16 @@ class CollisionModel:
             robot.prismatic, np.maximum(np.abs(robot.lower), np.abs(robot.upper)), 0.0
         )
         # hop[k]: |o_{k+1} - o_k| over joint k's range (q indices), k = 0 .. nq - 2.
-        hop = np.array(
-            [
-                np.linalg.norm(model.jointPlacements[k + 2].translation) + travel[k]
-                for k in range(nq - 1)
-            ]
-        )
+        placements = model.jointPlacements
+        hop = np.array([_norm(placements[k + 2].translation) + travel[k] for k in range(nq - 1)])
         reach_out = np.concatenate([np.cumsum(hop[::-1])[::-1], [0.0]])  # sum_{k>=j} hop[k]
         shapes = self._shapes  # the bodies' geometry objects (reading the model's copies is slow)
         carrier = np.array([g.parentJoint for g in shapes])
+        reach = [0.0, *travel.tolist()]  # the largest |q| of each carrier joint (pin ids)
         extent = np.array(
             [
-                _farthest(g, b) + (travel[c - 1] if c > 0 else 0.0)
-                for g, b, c in zip(shapes, self.bodies, carrier, strict=True)
+                _farthest(g, b) + reach[c]
+                for g, b, c in zip(shapes, self.bodies, carrier.tolist(), strict=True)
             ]
         )
         # R[b, j] for q index j <= carrier[b] - 1: from joint j's origin to any point of b.
@@ -737,30 +739,35 @@ class CollisionModel:
         return d.min(axis=1, initial=np.inf) <= 0.0
 
 
+def _norm(v: np.ndarray) -> float:
+    """|v| for a vector v: ``np.linalg.norm``'s own computation for one (the square root of
+    ``v.dot(v)``, both correctly rounded), bit for bit, without its checks."""
+    return math.sqrt(v.dot(v))
+
+
 def _farthest(shape: pin.GeometryObject, body: Body) -> float:
     """The largest distance [m] from the origin of the shape's joint frame to a point of it."""
     placement = shape.placement
-    if body.shape == "sphere":
-        return float(np.linalg.norm(placement.translation)) + body.radius
     v = placement.translation
+    if body.shape == "sphere":
+        return _norm(v) + body.radius
     a = placement.rotation[:, 2]
-    along = abs(float(v @ a))
-    across = float(np.linalg.norm(v - (v @ a) * a))
-    return float(np.hypot(along + body.length / 2, across + body.radius))
+    along = v @ a
+    across = _norm(v - along * a)
+    return float(np.hypot(abs(float(along)) + body.length / 2, across + body.radius))
 
 
-def _enclosing_capsule(shape: pin.GeometryObject) -> pin.GeometryObject:
-    """The capsule around a cylinder (same axis, pose and radius), or the shape itself."""
-    geometry = shape.geometry
-    if not isinstance(geometry, coal.Cylinder):
-        return shape
-    return pin.GeometryObject(
-        shape.name,
-        shape.parentJoint,
-        shape.parentFrame,
-        shape.placement,
-        coal.Capsule(geometry.radius, 2 * geometry.halfLength),
-    )
+@functools.cache
+def _coal_shape(kind: str, radius: float, length: float) -> coal.ShapeBase:
+    """A Coal ``Cylinder``, ``Capsule`` (radius, length [m]) or ``Sphere`` (radius [m]), one
+    per dimensions and process: the geometry objects of every model built in it share it
+    (Coal's distances do not write to their shapes but for their local bounding boxes,
+    which are the same each time)."""
+    if kind == "cylinder":
+        return coal.Cylinder(radius, length)
+    if kind == "capsule":
+        return coal.Capsule(radius, length)
+    return coal.Sphere(radius)
 
 
 @dataclass(frozen=True, eq=False)
