@@ -3,6 +3,8 @@ norms) builds what it built one piece at a time (``tests/collision_reference.py`
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -100,3 +102,26 @@ def test_models_sharing_coal_shapes_give_a_fresh_models_values(library):
     for robot, Q, values in zip(robots[::-1], Qs[::-1], before[::-1], strict=True):
         fresh = CollisionModel(robot, list(Problem.of(robot, task).obstacles))
         np.testing.assert_array_equal(np.array([fresh.distances(q) for q in Q]), values)
+
+
+@pytest.mark.parametrize(
+    "position, rpy",
+    [
+        ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+        ((0.3, -0.2, 0.1), (0.0, 0.0, 0.0)),
+        ((0.3, -0.2, 0.1), (0.2, -0.1, 0.7)),
+    ],
+)
+def test_tcp_world_equals_the_rotated_tcp_positions(library, position, rpy):
+    """``R p + t`` of each TCP position, bit for bit, with and without a base rotation."""
+    task = replace(Task.default(), base_position=position, base_rpy=rpy)
+    rng = np.random.default_rng(13)
+    for composition in random_compositions(library, 4, seed=29, min_dof=3, max_dof=7):
+        problem = Problem.of(Robot.from_composition(composition), task)
+        robot, T = problem.robot, problem.T_world_base
+        Q = rng.uniform(robot.lower, robot.upper, size=(60, robot.nq))
+        expected = np.array([T[:3, :3] @ robot.tcp_position(q) + T[:3, 3] for q in Q])
+        ours = problem.tcp_world(Q)
+        assert ours.shape == expected.shape
+        np.testing.assert_array_equal(ours, expected)
+        np.testing.assert_array_equal(np.signbit(ours), np.signbit(expected))

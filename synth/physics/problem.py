@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
+import pinocchio as pin
 
 from synth.model.targets import IKSettings, Target
 from synth.model.task import PlannerSettings, Task, Waypoint
@@ -187,9 +188,25 @@ class Problem:
         return problem
 
     def tcp_world(self, Q: np.ndarray) -> np.ndarray:
-        """TCP positions of configurations Q (m, nq) in the world frame [m], shape (m, 3)."""
+        """TCP positions of configurations Q (m, nq) in the world frame [m], shape (m, 3).
+
+        Pinocchio's TCP position at each configuration (:meth:`Robot.tcp_position`'s calls),
+        then ``R p + t`` with (R, t) the base's world pose; when R is the identity, ``p + t``:
+        the same numbers (each product is exact, p_i or a zero, and so is their sum; a zero's
+        sign can differ, and adding t, unless it is -0.0, gives the same +0.0)."""
+        robot = self.robot
+        model, data, frame = robot.model, robot.data, robot.tcp_frame
+        forward, place = pin.forwardKinematics, pin.updateFramePlacement
+        Q = np.asarray(Q, dtype=float).reshape(-1, robot.nq)
+        P = np.empty((len(Q), 3))
+        for k, q in enumerate(Q):
+            forward(model, data, q)
+            P[k] = place(model, data, frame).translation
         T = self.T_world_base
-        return np.array([T[:3, :3] @ self.robot.tcp_position(q) + T[:3, 3] for q in Q])
+        R, t = T[:3, :3], T[:3, 3]
+        if np.array_equal(R, np.eye(3)) and not np.any((t == 0.0) & np.signbit(t)):
+            return P + t
+        return np.array([R @ p + t for p in P]).reshape(-1, 3)
 
     def to_world(self, points: np.ndarray) -> np.ndarray:
         """Base-frame points (k, 3) in the world frame [m]."""
