@@ -9,7 +9,9 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from synth.physics.collision import GJK_SHAPES, SELF_MARGIN, Body, Obstacle
+from synth.physics.chain import ChainBatch, ChainSpec
+from synth.physics.collision import GJK_SHAPES, REFINE, SELF_MARGIN, Body, Obstacle
+from synth.physics.proximity import BatchedShapes
 from synth.physics.robot import Robot
 
 
@@ -199,6 +201,39 @@ class ReferenceModel:
         j = np.arange(nq)[None, :]
         acting = (j >= first[:, None]) & (j < carrier[moved][:, None])
         return np.where(acting, R[moved], 0.0)
+
+    def batched(self) -> tuple[ChainBatch, BatchedShapes]:
+        """The chain and the shapes for :meth:`values_along`: each body's pose in the child
+        frame of its carrier joint (rigid, so taken once, at the configuration nearest 0)."""
+        robot = self.robot
+        assert robot.composition is not None
+        chain = ChainBatch.stack([ChainSpec.from_composition(robot.composition)])
+        q = np.clip(np.zeros(robot.nq), robot.lower, robot.upper)
+        pin.forwardKinematics(robot.model, robot.data, q)
+        rotations, origins = chain.frames(q[:, None])
+        n = len(self.bodies)
+        carrier = np.array([g.parentJoint - 1 for g in self._shapes])
+        R_local, p_local = np.empty((n, 3, 3)), np.empty((n, 3))
+        for b, g in enumerate(self._shapes):
+            pose = (robot.data.oMi[g.parentJoint] * g.placement).homogeneous
+            R_c, p_c = np.eye(3), np.zeros(3)
+            if carrier[b] >= 0:
+                R_c, p_c = rotations[carrier[b], :, :, 0], origins[carrier[b], :, 0]
+            R_local[b] = R_c.T @ pose[:3, :3]
+            p_local[b] = R_c.T @ (pose[:3, 3] - p_c)
+        shapes = BatchedShapes(
+            carrier,
+            R_local,
+            p_local,
+            np.array([b.length / 2.0 for b in self.bodies]),
+            np.array([b.radius for b in self.bodies]),
+            np.array([b.shape == "sphere" for b in self.bodies]),
+            np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 3),
+            np.array([o.radius for o in self.obstacles], dtype=float),
+            np.array(self._self_pairs, dtype=int).reshape(-1, 2),
+            REFINE,
+        )
+        return chain, shapes
 
 
 def _farthest(shape: pin.GeometryObject, body: Body) -> float:

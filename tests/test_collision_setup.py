@@ -83,6 +83,12 @@ def test_the_set_up_equals_the_piece_by_piece_one(library, seed):
                 a, b = getattr(ours, name), getattr(theirs, name)
                 assert a.dtype == b.dtype and a.shape == b.shape, name
                 np.testing.assert_array_equal(a, b, err_msg=name)
+            for a, b in zip(
+                ours._batched[1].__dict__.values(),
+                theirs.batched()[1].__dict__.values(),
+                strict=True,
+            ):
+                np.testing.assert_array_equal(a, b)
             _same_geometry(ours._world, theirs._world)
             _same_geometry(ours._own, theirs._own)
             Q = rng.uniform(robot.lower, robot.upper, size=(20, robot.nq))
