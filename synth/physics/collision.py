@@ -245,9 +245,10 @@ class CollisionModel:
         module = np.array([b.module for b in bodies])
         floors = np.array([o.kind == "floor" for o in self.obstacles], dtype=bool)
         # Row-major order (body, then obstacle; first body, then second), as setCollisionPairs
-        # adds them: the base stands on the floor; neighbouring modules are not paired.
+        # adds them: the base stands on the floor; neighbouring modules are not paired (the
+        # bodies go in chain order, so a pair two modules apart has its first body first).
         with_obstacle = ~(floors[None, :] & (module == 0)[:, None])
-        own_map = np.triu(module[None, :] - module[:, None] >= 2, 1)
+        own_map = module[None, :] - module[:, None] >= 2
         pair_body, pair_obstacle = np.nonzero(with_obstacle)
         first, second = np.nonzero(own_map)
         obstacle_pairs = list(zip(pair_body.tolist(), pair_obstacle.tolist(), strict=True))
@@ -295,7 +296,10 @@ class CollisionModel:
         self._heads: dict[int, _Head] = {}  # head_values' models, by joint count
         self._last_along: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self.n_obstacle_pairs = len(obstacle_pairs)
-        self.weights = self._sweep_weights()
+        carrier = np.array([g.parentJoint for g in shapes])
+        moved = np.concatenate([pair_body, second])  # a pair's body that moves
+        acted = np.concatenate([np.zeros(len(pair_body), dtype=int), carrier[first]])
+        self.weights = self._sweep_weights(carrier, moved, acted)
         self.closed_form = all(o.kind == "sphere" for o in self.obstacles)
         """Sphere obstacles only: values along paths from the batched closed forms
         (:mod:`synth.physics.proximity`), else from Coal at each configuration."""
@@ -459,8 +463,15 @@ class CollisionModel:
         capsules.append(sphere)
         return shapes, capsules, bodies
 
-    def _sweep_weights(self) -> np.ndarray:
+    def _sweep_weights(
+        self, carrier: np.ndarray, moved: np.ndarray, first: np.ndarray
+    ) -> np.ndarray:
         """W (n_pairs, nq): a pair's shapes move relative to each other by <= W @ |dq| [m].
+
+        ``carrier``: each body's joint (Pinocchio ids, 0 for the base); per pair of
+        :attr:`pairs`, ``moved``: the body that moves (the first for an obstacle pair, the
+        second for a self pair), ``first``: the first joint that moves it relative to the
+        other shape (0, or the first body's carrier).
 
         Derivation. Along one cubic segment every joint moves monotonically, and a point p
         of a body moves with ``dp/ds = sum_j qdot_j v_j(p)``, where ``|v_j| = 1`` for a
@@ -483,7 +494,7 @@ class CollisionModel:
         """
         model, robot = self.robot.model, self.robot
         nq = robot.nq
-        if any(model.parents[i] != i - 1 for i in range(1, model.njoints)):
+        if any(parent != i - 1 for i, parent in enumerate(model.parents) if i > 0):
             raise ValueError("the sweep bound assumes a serial chain")
         travel = np.where(
             robot.prismatic, np.maximum(np.abs(robot.lower), np.abs(robot.upper)), 0.0
@@ -493,7 +504,6 @@ class CollisionModel:
         hop = np.array([_norm(placements[k + 2].translation) + travel[k] for k in range(nq - 1)])
         reach_out = np.concatenate([np.cumsum(hop[::-1])[::-1], [0.0]])  # sum_{k>=j} hop[k]
         shapes = self._shapes  # the bodies' geometry objects (reading the model's copies is slow)
-        carrier = np.array([g.parentJoint for g in shapes])
         reach = [0.0, *travel.tolist()]  # the largest |q| of each carrier joint (pin ids)
         extent = np.array(
             [
@@ -505,10 +515,7 @@ class CollisionModel:
         last = np.maximum(carrier - 1, 0)
         R = reach_out[None, :nq] - reach_out[last][:, None] + extent[:, None]
         R = np.where(robot.prismatic[None, :], 1.0, R)
-        pairs = np.array(self.pairs, dtype=int).reshape(-1, 2)
-        moved = np.where(pairs[:, 1] >= 0, pairs[:, 0], -1 - pairs[:, 1])  # the body that moves
-        first = np.where(pairs[:, 1] >= 0, 0, carrier[pairs[:, 0]])  # pin joint ids: q = id - 1
-        j = np.arange(nq)[None, :]
+        j = np.arange(nq)[None, :]  # q indices: pin joint ids less 1
         acting = (j >= first[:, None]) & (j < carrier[moved][:, None])
         return np.where(acting, R[moved], 0.0)
 
