@@ -273,21 +273,14 @@ class Robot:
         ``gravity`` [m/s^2, base frame], or zero when ``gravity`` is None (the paper's test).
         Only magnitudes are compared with limits, so the sign convention is that of holding.
         A force alone (no moment, no gravity) takes one Pinocchio call
-        (:meth:`force_torques`).
+        (:meth:`force_torques`); otherwise the arithmetic is :meth:`static_torques_many`'s
+        (one formula, so the two agree bit for bit on every CPU).
         """
         q = self._q(q)
         f, n = np.asarray(force, dtype=float), np.asarray(moment, dtype=float)
         if gravity is None and not n.any():
             return self.force_torques(q, f)
-        J = pin.computeFrameJacobian(
-            self.model, self.data, q, self.tcp_frame, pin.LOCAL_WORLD_ALIGNED
-        )
-        tau = -(J[:3].T @ f + J[3:].T @ n)
-        if gravity is not None:
-            self._need_masses()
-            self.model.gravity.linear = np.asarray(gravity, dtype=float)
-            tau = tau + pin.computeGeneralizedGravity(self.model, self.data, q)
-        return tau
+        return self.static_torques_many(q[None], f, n, gravity=gravity)[0]
 
     def static_torques_many(
         self,
