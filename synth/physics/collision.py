@@ -52,7 +52,7 @@ from __future__ import annotations
 import functools
 import math
 import operator
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Literal
@@ -79,6 +79,11 @@ lower bound (0.92 mm in two runs of about 40,000 random pairs,
 
 REFINE = 0.02
 """[m] Self pairs whose enclosing capsules are closer than this get the cylinders' distance."""
+
+SURE = 1e-7
+"""[m] :meth:`CollisionModel.free_prefix` calls a configuration free when its closed-form values
+all exceed this: Coal's agree with them to 3e-16 m (:mod:`synth.physics.proximity`), so its
+values there are all above 0."""
 
 
 _MIN_DISTANCE = operator.attrgetter("min_distance")
@@ -378,6 +383,31 @@ class CollisionModel:
         for k in np.flatnonzero(coal_needed):
             values[k] = self._distances_at(Q[k])
         return values
+
+    def free_prefix(self, Q: np.ndarray) -> int:
+        """How many configurations of Q (m, nq) float64, from the first, are free with room to
+        spare: every body-obstacle value and every self pair's capsule value above
+        :data:`SURE` [m] in closed form (:func:`synth.physics.kernels.free_prefix`), so that
+        :meth:`clearances` there gives both values above 0 (a self value is at least its
+        capsules' distance). 0 where the closed forms do not apply (obstacles other than
+        spheres). The configurations it stops at are for :meth:`clearances` to decide: a
+        quicker "free" for the sampling planners' states and edge screens, without Coal."""
+        free = self._free
+        return 0 if free is None else int(free(Q))
+
+    @cached_property
+    def _free(self) -> Callable[[np.ndarray], int] | None:
+        """:func:`synth.physics.kernels.free_prefix` with this model's chain and shapes
+        (None without the closed forms)."""
+        if not self.closed_form:
+            return None
+        from synth.physics import kernels
+
+        chain, shapes = self._batched
+        sliding = chain.prismatic[:, 0].astype(float)
+        R, p = np.ascontiguousarray(chain.R[..., 0]), np.ascontiguousarray(chain.p[..., 0])
+        arguments = (1.0 - sliding, sliding, R, p, *shapes._shapes(), shapes.self_pairs, SURE)
+        return lambda Q: kernels.free_prefix(Q, *arguments)
 
     def head_values(self, Q: np.ndarray, joints: int) -> tuple[np.ndarray, np.ndarray]:
         """The values of the body-obstacle pairs whose bodies the first ``joints`` joints

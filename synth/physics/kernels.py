@@ -380,3 +380,93 @@ def walk(
         for r in range(3):
             for j in range(3):
                 last[r, j, k] = frame[r, j]
+
+
+_FREE = (
+    "int64(float64[:, :], float64[:], float64[:], float64[:, :, :], float64[:, :], int64[:],"
+    " float64[:, :], float64[:, :], float64[:], float64[:], boolean[:], float64[:, :],"
+    " float64[:], int64[:, :], float64)"
+)
+
+
+@njit(_FREE, cache=True)
+def free_prefix(
+    Q: np.ndarray,
+    revolute: np.ndarray,
+    sliding: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+    carrier: np.ndarray,
+    p_local: np.ndarray,
+    z_local: np.ndarray,
+    half: np.ndarray,
+    radius: np.ndarray,
+    sphere: np.ndarray,
+    obstacle_centres: np.ndarray,
+    obstacle_radii: np.ndarray,
+    self_pairs: np.ndarray,
+    margin: float,
+) -> int:
+    """How many configurations of Q (m, n), from the first, have every body-obstacle value
+    and every self pair's capsule value above ``margin`` [m]: the closed forms of
+    :func:`closest` on the frames of :func:`frames` (one chain: R (n+1, 3, 3), p (n+1, 3);
+    ``revolute`` and ``sliding`` 1.0 for the joints of each kind), stopping at the first
+    configuration where one is not. A decision, not values: the cosines are ``math``'s, and
+    a self pair is skipped once its centres' gap bounds it above ``margin``."""
+    n, n_bodies = Q.shape[1], len(carrier)
+    n_obstacles, n_pairs = len(obstacle_radii), len(self_pairs)
+    rotations, origins = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1))
+    frame, turned, at = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+    centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
+    for k in range(Q.shape[0]):
+        for r in range(3):
+            at[r] = p[0, r]
+            for j in range(3):
+                frame[r, j] = R[0, r, j]
+        for i in range(n):
+            angle = Q[k, i] * revolute[i]
+            ci, si, sl = math.cos(angle), math.sin(angle), Q[k, i] * sliding[i]
+            for r in range(3):
+                x, y = frame[r, 0], frame[r, 1]
+                frame[r, 0] = x * ci + y * si
+                frame[r, 1] = y * ci - x * si
+                at[r] = at[r] + frame[r, 2] * sl
+                origins[i, r, 0] = at[r]
+                for j in range(3):
+                    rotations[i, r, j, 0] = frame[r, j]
+            for r in range(3):
+                at[r] = at[r] + (
+                    frame[r, 0] * p[i + 1, 0]
+                    + frame[r, 1] * p[i + 1, 1]
+                    + frame[r, 2] * p[i + 1, 2]
+                )
+                for j in range(3):
+                    turned[r, j] = (
+                        frame[r, 0] * R[i + 1, 0, j]
+                        + frame[r, 1] * R[i + 1, 1, j]
+                        + frame[r, 2] * R[i + 1, 2, j]
+                    )
+            frame, turned = turned, frame
+        _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
+        for b in range(n_bodies):
+            for j in range(n_obstacles):
+                d, into = _obstacle_value(
+                    centre,
+                    axis,
+                    b,
+                    half[b],
+                    radius[b],
+                    sphere[b],
+                    obstacle_centres[j],
+                    obstacle_radii[j],
+                )
+                if into or d <= margin:
+                    return k
+        for q in range(n_pairs):
+            a, b = self_pairs[q, 0], self_pairs[q, 1]
+            radii = radius[a] + radius[b]
+            if _centre_gap(centre, a, b) - radii - (half[a] + half[b]) > margin:
+                continue
+            if _segment_distance(centre, axis, half, a, b) - radii <= margin:
+                return k
+    return Q.shape[0]

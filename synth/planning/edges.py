@@ -153,10 +153,11 @@ class EdgeChecker:
         for v, (low, high) in zip(q.tolist(), self._limits, strict=True):
             if v < low or v > high:  # as Robot.within_limits
                 return False
-        d_world, i_world, d_own, i_own = self.collisions.clearances(q)
-        if d_world <= 0.0 or d_own <= 0.0:  # the closest pair, as CollisionModel.first_contact
-            self._why[q.tobytes()] = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
-            return False
+        if not self.collisions.free_prefix(q[None]):  # not free by the closed forms: Coal
+            d_world, i_world, d_own, i_own = self.collisions.clearances(q)
+            if d_world <= 0.0 or d_own <= 0.0:  # the closest pair, as first_contact
+                self._why[q.tobytes()] = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
+                return False
         if not self.holds(q):
             self._why[q.tobytes()] = None
             return False
@@ -233,13 +234,19 @@ class EdgeChecker:
         m = max(2, max(2, math.ceil(longest / EDGE_STEP)) // SCREEN)
         rest, s = _blends(m)
         Q = a * rest + b * s  # JointPath.cubic(a, b).at(t), its interior samples
-        clearances = self.collisions.clearances
-        for q in Q:
-            self.evaluations += 1
-            d_world, i_world, d_own, i_own = clearances(q)
+        free, clearances = self.collisions.free_prefix, self.collisions.clearances
+        k = 0
+        while k < len(Q):  # free by the closed forms up to k; Coal decides at k
+            k += free(Q[k:])
+            if k == len(Q):
+                break
+            d_world, i_world, d_own, i_own = clearances(Q[k])
             if d_world <= 0.0 or d_own <= 0.0:
+                self.evaluations += k + 1
                 self._count_contact(*((i_world, d_world) if d_world <= d_own else (i_own, d_own)))
                 return False
+            k += 1
+        self.evaluations += len(Q)
         if not self.holds.all(Q):  # after the collisions: most rejected edges collide
             self.edge_failures["overloaded"] += 1
             return False

@@ -1,0 +1,109 @@
+"""The collision model's closed-form "free" (``CollisionModel.free_prefix``) is a decision Coal
+agrees with, and the sampling planners' edge checker decides and counts as it did with Coal
+alone."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from synth.model.shapes import Box, Sphere
+from synth.model.task import Task
+from synth.physics.collision import SURE, CollisionModel, base_obstacles
+from synth.physics.problem import Problem
+from synth.physics.robot import Robot
+from synth.planning.edges import EdgeChecker
+from tests.utils import random_compositions
+
+
+def _models(library, count: int, seed: int) -> list[CollisionModel]:
+    """Collision models of random compositions with the task's obstacles and with spheres
+    moved near the bodies (contacts, centres inside cylinders, near misses)."""
+    task = Task.default()
+    rng = np.random.default_rng(seed)
+    models = []
+    for composition in random_compositions(library, count, seed=seed, min_dof=3, max_dof=7):
+        robot = Robot.from_composition(composition)
+        problem = Problem.of(robot, task)
+        models.append(problem.collisions)
+        spheres = [
+            Sphere(
+                tuple(rng.uniform(-0.5, 0.5, 3) + np.array([0.0, 0.0, 0.5])),
+                rng.uniform(0.02, 0.15),
+            )
+            for _ in range(4)
+        ]
+        models.append(CollisionModel(robot, base_obstacles(spheres, None, problem.T_world_base)))
+    return models
+
+
+@pytest.fixture(scope="module")
+def models(library):
+    return _models(library, 10, seed=41)
+
+
+def test_free_means_coal_finds_both_values_above_zero(models):
+    rng = np.random.default_rng(42)
+    free = busy = 0
+    for model in models:
+        robot = model.robot
+        Q = rng.uniform(robot.lower, robot.upper, size=(150, robot.nq))
+        chain, shapes = model._batched
+        w_value, _, s_value, _, _ = shapes.closest(*chain.frames(Q.T), overall=True)
+        expected = np.minimum(w_value, s_value) > SURE  # the closed forms, independently
+        for q, sure in zip(Q, expected, strict=True):
+            ours = model.free_prefix(q[None])
+            assert ours == int(sure)
+            d_world, _, d_own, _ = model.clearances(q)
+            if ours:
+                assert d_world > 0.0 and d_own > 0.0
+                free += 1
+            else:
+                busy += 1
+        first = int(np.argmin(expected)) if not expected.all() else len(Q)
+        assert model.free_prefix(Q) == first
+        assert model.free_prefix(Q[:0]) == 0
+    assert free > 100 and busy > 100  # both answers were tried
+
+
+def test_no_free_prefix_without_closed_forms(library):
+    task = Task.default()
+    (composition,) = random_compositions(library, 1, seed=3, min_dof=4, max_dof=6)
+    robot = Robot.from_composition(composition)
+    T = Problem.of(robot, task).T_world_base
+    model = CollisionModel(robot, base_obstacles([Box((2.0, 2.0, 2.0), (0.1, 0.1, 0.1))], None, T))
+    assert not model.closed_form
+    assert model.free_prefix(np.zeros((5, robot.nq))) == 0
+
+
+class _CoalOnly(CollisionModel):
+    """The same model, every configuration decided by Coal."""
+
+    def free_prefix(self, Q: np.ndarray) -> int:
+        return 0
+
+
+def test_edge_checker_decides_and_counts_as_with_coal_alone(library):
+    task = Task.default()
+    rng = np.random.default_rng(43)
+    decided = 0
+    for composition in random_compositions(library, 6, seed=44, min_dof=4, max_dof=7):
+        robot = Robot.from_composition(composition)
+        problem = Problem.of(robot, task)
+        coal_only = problem.with_collisions(_CoalOnly(robot, problem.obstacles))
+        ours, theirs = EdgeChecker(problem), EdgeChecker(coal_only)
+        Q = rng.uniform(robot.lower, robot.upper, size=(40, robot.nq))
+        for a, b in itertools.pairwise(Q):
+            near = a + (b - a) * rng.uniform(0.05, 0.3)
+            for x, y in ((a, b), (a, near)):
+                assert ours.state_ok(x) == theirs.state_ok(x)
+                assert ours.screen_ok(x, y) == theirs.screen_ok(x, y)
+                assert ours.evaluations == theirs.evaluations
+                decided += 1
+        assert ours.edge_failures == theirs.edge_failures
+        assert [ours.failure(q) for q in Q if not ours.state_ok(q)] == [
+            theirs.failure(q) for q in Q if not theirs.state_ok(q)
+        ]
+    assert decided > 200
