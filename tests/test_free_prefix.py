@@ -1,6 +1,6 @@
-"""The collision model's closed-form "free" (``CollisionModel.free_prefix``) is a decision Coal
-agrees with, and the sampling planners' edge checker decides and counts as it did with Coal
-alone."""
+"""The collision model's closed-form "free" (``CollisionModel.free_prefix``) and "in contact"
+(``CollisionModel.sure_contact``) are decisions Coal agrees with, and the sampling planners'
+edge checker decides and counts as it did with Coal alone."""
 
 from __future__ import annotations
 
@@ -78,11 +78,60 @@ def test_no_free_prefix_without_closed_forms(library):
     assert model.free_prefix(np.zeros((5, robot.nq))) == 0
 
 
+def test_sure_contact_is_coal_closest_pair_in_contact(models):
+    rng = np.random.default_rng(45)
+    settled = unsettled = 0
+    for model in models:
+        robot = model.robot
+        for q in rng.uniform(robot.lower, robot.upper, size=(150, robot.nq)):
+            sure = model.sure_contact(q)
+            d_world, i_world, d_own, _ = model.clearances(q)
+            if sure is None:
+                unsettled += 1
+                continue
+            pair, value = sure
+            assert pair == i_world and d_world <= 0.0 and d_world <= d_own
+            assert abs(value - d_world) <= 1e-12
+            assert model.first_contact(q) == model.contact(pair, d_world)
+            settled += 1
+    assert settled > 100 and unsettled > 100  # both answers were tried
+
+
 class _CoalOnly(CollisionModel):
     """The same model, every configuration decided by Coal."""
 
     def free_prefix(self, Q: np.ndarray) -> int:
         return 0
+
+    def sure_contact(self, q: np.ndarray) -> tuple[int, float] | None:
+        return None
+
+    def blend_free(self, a, b, rest, s, start, Q):
+        Q[start] = a * rest[start] + b * s[start]
+        return start, None
+
+
+def test_blend_free_rows_and_decisions(models):
+    """The rows it writes are numpy's blends bit for bit; where it stops, free_prefix stops
+    and sure_contact settles the same contact."""
+    rng = np.random.default_rng(46)
+    stops = 0
+    for model in models:
+        robot = model.robot
+        for _ in range(20):
+            a, b = rng.uniform(robot.lower, robot.upper, size=(2, robot.nq))
+            s = rng.uniform(0.0, 1.0, size=(int(rng.integers(2, 40)), 1))
+            rest = 1.0 - s
+            expected = a * rest + b * s
+            start = int(rng.integers(0, len(s)))
+            Q = np.full_like(expected, np.nan)
+            k, contact = model.blend_free(a, b, rest, s, start, Q)
+            assert k == start + model.free_prefix(expected[start:])
+            assert np.array_equal(Q[start : k + 1], expected[start : k + 1])
+            if k < len(s):
+                assert contact == model.sure_contact(expected[k])
+                stops += 1
+    assert stops > 50
 
 
 def test_edge_checker_decides_and_counts_as_with_coal_alone(library):

@@ -52,10 +52,10 @@ from __future__ import annotations
 import functools
 import math
 import operator
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
-from typing import Literal
+from typing import Any, Literal
 
 import coal
 import numpy as np
@@ -390,15 +390,52 @@ class CollisionModel:
         :data:`SURE` [m] in closed form (:func:`synth.physics.kernels.free_prefix`), so that
         :meth:`clearances` there gives both values above 0 (a self value is at least its
         capsules' distance). 0 where the closed forms do not apply (obstacles other than
-        spheres). The configurations it stops at are for :meth:`clearances` to decide: a
-        quicker "free" for the sampling planners' states and edge screens, without Coal."""
-        free = self._free
-        return 0 if free is None else int(free(Q))
+        spheres). The configurations it stops at are for :meth:`sure_contact` and then
+        :meth:`clearances` to decide: a quicker "free" for the sampling planners' states and
+        edge screens, without Coal."""
+        kernels = self._kernels
+        return 0 if kernels is None else int(kernels[0](Q, *kernels[2]))
+
+    def sure_contact(self, q: np.ndarray) -> tuple[int, float] | None:
+        """(pair, value [m]) of :meth:`clearances`' closest pair at q (nq,) float64 when the
+        closed forms settle it without Coal (:func:`synth.physics.kernels.sure_contact`): a
+        body-obstacle pair more than :data:`SURE` inside, closer by more than SURE than every
+        other pair (self pairs by their capsules, a lower bound on their values); there
+        :meth:`clearances` finds that pair closest and in contact, and its value within 3e-16
+        m of this one. None where they do not settle it (or do not apply): Coal decides."""
+        kernels = self._kernels
+        if kernels is None:
+            return None
+        pair, value = kernels[1](q, *kernels[2])
+        return None if pair < 0 else (int(pair), float(value))
+
+    def blend_free(
+        self,
+        a: np.ndarray,
+        b: np.ndarray,
+        rest: np.ndarray,
+        s: np.ndarray,
+        start: int,
+        Q: np.ndarray,
+    ) -> tuple[int, tuple[int, float] | None]:
+        """:meth:`free_prefix` and :meth:`sure_contact` of the configurations ``a * rest + b *
+        s`` (a, b (nq,); rest, s (m, 1) float64: a cubic segment's blends) from row ``start``
+        on, each row written into Q (m, nq) as numpy's ``a * rest + b * s`` gives it, up to
+        the one it stops at (:func:`synth.physics.kernels.blend_free`): (k, the row's
+        contact when the closed forms settle it, else None); k = m when every row from
+        ``start`` is free. Without the closed forms: (start, None), row ``start`` written."""
+        kernels = self._kernels
+        if kernels is None:
+            Q[start] = a * rest[start] + b * s[start]
+            return start, None
+        k, pair, value = kernels[3](a, b, rest, s, start, Q, *kernels[2])
+        return int(k), None if pair < 0 else (int(pair), float(value))
 
     @cached_property
-    def _free(self) -> Callable[[np.ndarray], int] | None:
-        """:func:`synth.physics.kernels.free_prefix` with this model's chain and shapes
-        (None without the closed forms)."""
+    def _kernels(self) -> tuple[Any, Any, tuple[Any, ...], Any] | None:
+        """:func:`synth.physics.kernels.free_prefix`, ``sure_contact``, their arguments after
+        the configurations (this model's chain and shapes, and :data:`SURE`) and
+        ``blend_free`` (None without the closed forms)."""
         if not self.closed_form:
             return None
         from synth.physics import kernels
@@ -407,7 +444,7 @@ class CollisionModel:
         sliding = chain.prismatic[:, 0].astype(float)
         R, p = np.ascontiguousarray(chain.R[..., 0]), np.ascontiguousarray(chain.p[..., 0])
         arguments = (1.0 - sliding, sliding, R, p, *shapes._shapes(), shapes.self_pairs, SURE)
-        return lambda Q: kernels.free_prefix(Q, *arguments)
+        return kernels.free_prefix, kernels.sure_contact, arguments, kernels.blend_free
 
     def head_values(self, Q: np.ndarray, joints: int) -> tuple[np.ndarray, np.ndarray]:
         """The values of the body-obstacle pairs whose bodies the first ``joints`` joints

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 _CLOSEST = (
     "void(float64[:, :, :, :], float64[:, :, :], int64[:], float64[:, :], float64[:, :],"
@@ -387,6 +387,161 @@ _FREE = (
     " float64[:, :], float64[:, :], float64[:], float64[:], boolean[:], float64[:, :],"
     " float64[:], int64[:, :], float64)"
 )
+_CONTACT = (
+    "Tuple((int64, float64))(float64[:], float64[:], float64[:], float64[:, :, :],"
+    " float64[:, :], int64[:], float64[:, :], float64[:, :], float64[:], float64[:],"
+    " boolean[:], float64[:, :], float64[:], int64[:, :], float64)"
+)
+
+_READONLY = types.Array(types.float64, 2, "C", readonly=True)
+"""The screen's shared blends (:func:`synth.planning.edges._blends`, not writeable)."""
+_BLEND = types.Tuple((types.int64, types.int64, types.float64))(
+    types.float64[:],
+    types.float64[:],
+    _READONLY,
+    _READONLY,
+    types.int64,
+    types.float64[:, :],
+    types.float64[:],
+    types.float64[:],
+    types.float64[:, :, :],
+    types.float64[:, :],
+    types.int64[:],
+    types.float64[:, :],
+    types.float64[:, :],
+    types.float64[:],
+    types.float64[:],
+    types.boolean[:],
+    types.float64[:, :],
+    types.float64[:],
+    types.int64[:, :],
+    types.float64,
+)
+
+
+@njit(inline="always")
+def _chain_at(
+    q: np.ndarray,
+    revolute: np.ndarray,
+    sliding: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+    rotations: np.ndarray,
+    origins: np.ndarray,
+) -> None:
+    """Each joint's frame at q (n,) into rotations (n, 3, 3, 1) and origins (n, 3, 1), from
+    one chain's fixed transforms R (n+1, 3, 3), p (n+1, 3) (``math``'s cosines)."""
+    frame, turned, at = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+    for r in range(3):
+        at[r] = p[0, r]
+        for j in range(3):
+            frame[r, j] = R[0, r, j]
+    for i in range(len(q)):
+        angle = q[i] * revolute[i]
+        ci, si, sl = math.cos(angle), math.sin(angle), q[i] * sliding[i]
+        for r in range(3):
+            x, y = frame[r, 0], frame[r, 1]
+            frame[r, 0] = x * ci + y * si
+            frame[r, 1] = y * ci - x * si
+            at[r] = at[r] + frame[r, 2] * sl
+            origins[i, r, 0] = at[r]
+            for j in range(3):
+                rotations[i, r, j, 0] = frame[r, j]
+        for r in range(3):
+            at[r] = at[r] + (
+                frame[r, 0] * p[i + 1, 0] + frame[r, 1] * p[i + 1, 1] + frame[r, 2] * p[i + 1, 2]
+            )
+            for j in range(3):
+                turned[r, j] = (
+                    frame[r, 0] * R[i + 1, 0, j]
+                    + frame[r, 1] * R[i + 1, 1, j]
+                    + frame[r, 2] * R[i + 1, 2, j]
+                )
+        frame, turned = turned, frame
+
+
+@njit(inline="always")
+def _free_at(
+    centre: np.ndarray,
+    axis: np.ndarray,
+    half: np.ndarray,
+    radius: np.ndarray,
+    sphere: np.ndarray,
+    obstacle_centres: np.ndarray,
+    obstacle_radii: np.ndarray,
+    self_pairs: np.ndarray,
+    margin: float,
+) -> bool:
+    """Every body-obstacle value and every self pair's capsule value above ``margin`` [m],
+    and no obstacle centre inside a cylinder, at the bodies' poses (centre, axis)."""
+    for b in range(len(half)):
+        for j in range(len(obstacle_radii)):
+            d, into = _obstacle_value(
+                centre,
+                axis,
+                b,
+                half[b],
+                radius[b],
+                sphere[b],
+                obstacle_centres[j],
+                obstacle_radii[j],
+            )
+            if into or d <= margin:
+                return False
+    for q in range(len(self_pairs)):
+        a, b = self_pairs[q, 0], self_pairs[q, 1]
+        radii = radius[a] + radius[b]
+        if _centre_gap(centre, a, b) - radii - (half[a] + half[b]) > margin:
+            continue
+        if _segment_distance(centre, axis, half, a, b) - radii <= margin:
+            return False
+    return True
+
+
+@njit(inline="always")
+def _contact_at(
+    centre: np.ndarray,
+    axis: np.ndarray,
+    half: np.ndarray,
+    radius: np.ndarray,
+    sphere: np.ndarray,
+    obstacle_centres: np.ndarray,
+    obstacle_radii: np.ndarray,
+    self_pairs: np.ndarray,
+    margin: float,
+) -> tuple[int, float]:
+    """:func:`sure_contact` at the bodies' poses (centre, axis)."""
+    n_obstacles = len(obstacle_radii)
+    best, second, which = np.inf, np.inf, -1
+    for b in range(len(half)):
+        for j in range(n_obstacles):
+            d, into = _obstacle_value(
+                centre,
+                axis,
+                b,
+                half[b],
+                radius[b],
+                sphere[b],
+                obstacle_centres[j],
+                obstacle_radii[j],
+            )
+            if into:
+                return -1, 0.0
+            if which < 0 or d < best:
+                best, second, which = d, best, b * n_obstacles + j
+            elif d < second:
+                second = d
+    if which < 0 or not (best < -margin and second - best > margin):
+        return -1, 0.0
+    above = best + margin
+    for k in range(len(self_pairs)):
+        a, b = self_pairs[k, 0], self_pairs[k, 1]
+        radii = radius[a] + radius[b]
+        if _centre_gap(centre, a, b) - radii - (half[a] + half[b]) > above:
+            continue
+        if _segment_distance(centre, axis, half, a, b) - radii <= above:
+            return -1, 0.0
+    return which, best
 
 
 @njit(_FREE, cache=True)
@@ -414,59 +569,101 @@ def free_prefix(
     configuration where one is not. A decision, not values: the cosines are ``math``'s, and
     a self pair is skipped once its centres' gap bounds it above ``margin``."""
     n, n_bodies = Q.shape[1], len(carrier)
-    n_obstacles, n_pairs = len(obstacle_radii), len(self_pairs)
     rotations, origins = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1))
-    frame, turned, at = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
     centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
     for k in range(Q.shape[0]):
-        for r in range(3):
-            at[r] = p[0, r]
-            for j in range(3):
-                frame[r, j] = R[0, r, j]
-        for i in range(n):
-            angle = Q[k, i] * revolute[i]
-            ci, si, sl = math.cos(angle), math.sin(angle), Q[k, i] * sliding[i]
-            for r in range(3):
-                x, y = frame[r, 0], frame[r, 1]
-                frame[r, 0] = x * ci + y * si
-                frame[r, 1] = y * ci - x * si
-                at[r] = at[r] + frame[r, 2] * sl
-                origins[i, r, 0] = at[r]
-                for j in range(3):
-                    rotations[i, r, j, 0] = frame[r, j]
-            for r in range(3):
-                at[r] = at[r] + (
-                    frame[r, 0] * p[i + 1, 0]
-                    + frame[r, 1] * p[i + 1, 1]
-                    + frame[r, 2] * p[i + 1, 2]
-                )
-                for j in range(3):
-                    turned[r, j] = (
-                        frame[r, 0] * R[i + 1, 0, j]
-                        + frame[r, 1] * R[i + 1, 1, j]
-                        + frame[r, 2] * R[i + 1, 2, j]
-                    )
-            frame, turned = turned, frame
+        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins)
         _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
-        for b in range(n_bodies):
-            for j in range(n_obstacles):
-                d, into = _obstacle_value(
-                    centre,
-                    axis,
-                    b,
-                    half[b],
-                    radius[b],
-                    sphere[b],
-                    obstacle_centres[j],
-                    obstacle_radii[j],
-                )
-                if into or d <= margin:
-                    return k
-        for q in range(n_pairs):
-            a, b = self_pairs[q, 0], self_pairs[q, 1]
-            radii = radius[a] + radius[b]
-            if _centre_gap(centre, a, b) - radii - (half[a] + half[b]) > margin:
-                continue
-            if _segment_distance(centre, axis, half, a, b) - radii <= margin:
-                return k
+        if not _free_at(
+            centre, axis, half, radius, sphere, obstacle_centres, obstacle_radii, self_pairs, margin
+        ):
+            return k
     return Q.shape[0]
+
+
+@njit(_CONTACT, cache=True)
+def sure_contact(
+    q: np.ndarray,
+    revolute: np.ndarray,
+    sliding: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+    carrier: np.ndarray,
+    p_local: np.ndarray,
+    z_local: np.ndarray,
+    half: np.ndarray,
+    radius: np.ndarray,
+    sphere: np.ndarray,
+    obstacle_centres: np.ndarray,
+    obstacle_radii: np.ndarray,
+    self_pairs: np.ndarray,
+    margin: float,
+) -> tuple[int, float]:
+    """(pair, value [m]) of the closest body-obstacle pair at q (n,) (the pair ``b *
+    n_obstacles + j``, as :func:`closest`) when the closed forms settle that it is the closest
+    pair of all and in contact: its value below ``-margin``, every other body-obstacle value
+    more than ``margin`` above it, no obstacle centre inside a cylinder, and every self pair's
+    capsule value (a lower bound on any self value) more than ``margin`` above it. Else
+    (-1, 0.0): for Coal to decide. The arguments as :func:`free_prefix`'s."""
+    n, n_bodies = len(q), len(carrier)
+    rotations, origins = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1))
+    centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
+    _chain_at(q, revolute, sliding, R, p, rotations, origins)
+    _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
+    return _contact_at(
+        centre, axis, half, radius, sphere, obstacle_centres, obstacle_radii, self_pairs, margin
+    )
+
+
+@njit(_BLEND, cache=True)
+def blend_free(
+    a: np.ndarray,
+    b: np.ndarray,
+    rest: np.ndarray,
+    s: np.ndarray,
+    start: int,
+    Q: np.ndarray,
+    revolute: np.ndarray,
+    sliding: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+    carrier: np.ndarray,
+    p_local: np.ndarray,
+    z_local: np.ndarray,
+    half: np.ndarray,
+    radius: np.ndarray,
+    sphere: np.ndarray,
+    obstacle_centres: np.ndarray,
+    obstacle_radii: np.ndarray,
+    self_pairs: np.ndarray,
+    margin: float,
+) -> tuple[int, int, float]:
+    """:func:`free_prefix` of the configurations ``a * rest + b * s`` (rest, s (m, 1): a
+    segment's blends) from row ``start`` on, each row written into Q (m, n) before it is
+    tested (``a * rest[k] + b * s[k]``, as numpy's), with :func:`sure_contact` at the row it
+    stops at: (k, pair, value), k = m when every row from ``start`` is free, pair -1 when
+    the closed forms do not settle row k."""
+    n, n_bodies = len(a), len(carrier)
+    rotations, origins = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1))
+    centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
+    for k in range(start, len(s)):
+        for j in range(n):
+            Q[k, j] = a[j] * rest[k, 0] + b[j] * s[k, 0]
+        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins)
+        _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
+        if not _free_at(
+            centre, axis, half, radius, sphere, obstacle_centres, obstacle_radii, self_pairs, margin
+        ):
+            pair, value = _contact_at(
+                centre,
+                axis,
+                half,
+                radius,
+                sphere,
+                obstacle_centres,
+                obstacle_radii,
+                self_pairs,
+                margin,
+            )
+            return k, pair, value
+    return len(s), -1, 0.0

@@ -153,10 +153,10 @@ class EdgeChecker:
         for v, (low, high) in zip(q.tolist(), self._limits, strict=True):
             if v < low or v > high:  # as Robot.within_limits
                 return False
-        if not self.collisions.free_prefix(q[None]):  # not free by the closed forms: Coal
-            d_world, i_world, d_own, i_own = self.collisions.clearances(q)
-            if d_world <= 0.0 or d_own <= 0.0:  # the closest pair, as first_contact
-                self._why[q.tobytes()] = (i_world, d_world) if d_world <= d_own else (i_own, d_own)
+        if not self.collisions.free_prefix(q[None]):  # not free by the closed forms
+            contact = self._contact(q)
+            if contact is not None:
+                self._why[q.tobytes()] = contact
                 return False
         if not self.holds(q):
             self._why[q.tobytes()] = None
@@ -233,17 +233,17 @@ class EdgeChecker:
         longest = max(map(abs, (b - a).tolist()), default=0.0)  # np.abs(b - a).max()
         m = max(2, max(2, math.ceil(longest / EDGE_STEP)) // SCREEN)
         rest, s = _blends(m)
-        Q = a * rest + b * s  # JointPath.cubic(a, b).at(t), its interior samples
-        free, clearances = self.collisions.free_prefix, self.collisions.clearances
+        Q = np.empty((m - 1, len(a)))  # JointPath.cubic(a, b).at(t), its interior samples
         k = 0
-        while k < len(Q):  # free by the closed forms up to k; Coal decides at k
-            k += free(Q[k:])
+        while k < len(Q):  # free by the closed forms up to k; at k settled or Coal's
+            k, contact = self.collisions.blend_free(a, b, rest, s, k, Q)
             if k == len(Q):
                 break
-            d_world, i_world, d_own, i_own = clearances(Q[k])
-            if d_world <= 0.0 or d_own <= 0.0:
+            if contact is None:
+                contact = self._contact(Q[k], settled=False)
+            if contact is not None:
                 self.evaluations += k + 1
-                self._count_contact(*((i_world, d_world) if d_world <= d_own else (i_own, d_own)))
+                self._count_contact(*contact)
                 return False
             k += 1
         self.evaluations += len(Q)
@@ -251,6 +251,19 @@ class EdgeChecker:
             self.edge_failures["overloaded"] += 1
             return False
         return True
+
+    def _contact(self, q: np.ndarray, settled: bool = True) -> tuple[int, float] | None:
+        """(pair, value [m]) of the closest pair at q when it is in contact, as
+        :meth:`~synth.physics.collision.CollisionModel.first_contact` finds it, else None: from
+        the closed forms where they settle it (unless ``settled`` is False: they were asked
+        already), else from Coal."""
+        contact = self.collisions.sure_contact(q) if settled else None
+        if contact is not None:
+            return contact
+        d_world, i_world, d_own, i_own = self.collisions.clearances(q)
+        if d_world <= 0.0 or d_own <= 0.0:
+            return (i_world, d_world) if d_world <= d_own else (i_own, d_own)
+        return None
 
     def _count_contact(self, pair: int, clearance: float) -> None:
         kind = self._kinds.get(pair)
