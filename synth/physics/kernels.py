@@ -667,3 +667,39 @@ def blend_free(
             )
             return k, pair, value
     return len(s), -1, 0.0
+
+
+@njit(inline="always")
+def _within(seen: np.ndarray, count: int, q: np.ndarray, separation: float) -> bool:
+    """Some row of seen[:count] differs from q by at most ``separation`` in every joint."""
+    for i in range(count):
+        for j in range(len(q)):
+            if not abs(seen[i, j] - q[j]) <= separation:
+                break
+        else:
+            return True
+    return False
+
+
+@njit("int64(float64[:, :], float64[:, :], int64, float64, int64[:])", cache=True)
+def distinct_rows(
+    Q: np.ndarray, seen: np.ndarray, count: int, separation: float, fresh: np.ndarray
+) -> int:
+    """:class:`~synth.physics.solutions.Distinct`'s test of each row of Q (k, n) in order
+    against seen[:count] and the rows recorded before it: each row not within
+    ``separation`` of one (``max |seen_i - q| <= separation``) is appended to seen (which has
+    room for k more) and its index to fresh; returns how many were."""
+    fresh_count = 0
+    for k in range(Q.shape[0]):
+        if not _within(seen, count, Q[k], separation):
+            seen[count] = Q[k]
+            count += 1
+            fresh[fresh_count] = k
+            fresh_count += 1
+    return fresh_count
+
+
+@njit("boolean(float64[:], float64[:, :], int64, float64)", cache=True)
+def within(q: np.ndarray, seen: np.ndarray, count: int, separation: float) -> bool:
+    """q (n,) within ``separation`` of a row of seen[:count] (see :func:`distinct_rows`)."""
+    return _within(seen, count, q, separation)

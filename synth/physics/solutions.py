@@ -25,7 +25,6 @@ composition), so the same call returns the same set.
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
 
@@ -279,72 +278,51 @@ class Distinct:
 
     A configuration is within ``separation`` of one seen when every joint differs from that
     one's by at most ``separation`` (``np.max(np.abs(seen - q), axis=1) <= separation`` for
-    some row; the same differences in Python floats where few rows are compared). Only the
-    configurations of three cells of a grid on the first joint are compared: cells
-    2 x ``separation`` wide, q's and its two neighbours, where every one within
-    ``separation`` of q lies (finite values).
+    some row), tested row by row in a compiled loop
+    (:func:`synth.physics.kernels.distinct_rows`; a few hundred rows a search).
     """
-
-    FEW = 16
-    """At most this many rows to compare: compared in Python floats, else with numpy."""
 
     def __init__(self, nq: int, separation: float):
         self._q = np.empty((64, nq))
-        self._rows: list[list[float]] = []
-        self._separation = separation
-        self._width = 2.0 * separation
-        self._cells: dict[int, list[int]] = {}
+        self._count = 0
+        self._separation = float(separation)
 
     def add(self, q: np.ndarray) -> bool:
         """Record q (nq,); False when it is within ``separation`` of one seen before."""
-        values = q.tolist()
-        cell = math.floor(values[0] / self._width)
-        if self._seen(q, values, cell):
-            return False
-        self._put(q, values, cell)
-        return True
+        return bool(self.add_rows(np.asarray(q, dtype=float).reshape(1, -1)))
 
     def add_rows(self, Q: np.ndarray) -> list[int]:
         """:meth:`add` of each row of Q (k, nq), in order: the rows recorded (those not within
         ``separation`` of one seen before, nor of an earlier row recorded)."""
-        width, fresh = self._width, []
-        for k, values in enumerate(Q.tolist()):
-            cell = math.floor(values[0] / width)
-            if not self._seen(Q[k], values, cell):
-                self._put(Q[k], values, cell)
-                fresh.append(k)
-        return fresh
+        from synth.physics import kernels
+
+        Q = np.ascontiguousarray(Q, dtype=float)
+        self._room(len(Q))
+        fresh = np.empty(len(Q), dtype=np.int64)
+        count = kernels.distinct_rows(Q, self._q, self._count, self._separation, fresh)
+        self._count += count
+        return fresh[:count].tolist()
 
     def seen(self, q: np.ndarray) -> bool:
         """q (nq,) is within ``separation`` of one recorded (q is not recorded)."""
-        values = q.tolist()
-        return self._seen(q, values, math.floor(values[0] / self._width))
+        from synth.physics import kernels
 
-    def _seen(self, q: np.ndarray, values: list[float], cell: int) -> bool:
-        get, separation = self._cells.get, self._separation
-        near = [*get(cell - 1, ()), *get(cell, ()), *get(cell + 1, ())]
-        if not near:
-            return False
-        if len(near) > self.FEW:
-            return bool(np.min(np.max(np.abs(self._q[near] - q), axis=1)) <= separation)
-        rows = self._rows
-        for i in near:
-            if all(abs(a - b) <= separation for a, b in zip(rows[i], values, strict=True)):
-                return True
-        return False
+        q = np.ascontiguousarray(q, dtype=float)
+        return bool(kernels.within(q, self._q, self._count, self._separation))
 
     def put(self, q: np.ndarray) -> None:
         """Record q without the test."""
-        values = q.tolist()
-        self._put(q, values, math.floor(values[0] / self._width))
+        self._room(1)
+        self._q[self._count] = q
+        self._count += 1
 
-    def _put(self, q: np.ndarray, values: list[float], cell: int) -> None:
-        n = len(self._rows)
-        if n == len(self._q):
-            self._q = np.concatenate([self._q, np.empty_like(self._q)])
-        self._q[n] = q
-        self._rows.append(values)
-        self._cells.setdefault(cell, []).append(n)
+    def _room(self, k: int) -> None:
+        """Room for k more rows."""
+        if self._count + k > len(self._q):
+            size = max(2 * len(self._q), self._count + k)
+            grown = np.empty((size, self._q.shape[1]))
+            grown[: self._count] = self._q[: self._count]
+            self._q = grown
 
 
 def _project_oriented(
