@@ -7,10 +7,10 @@ import pytest
 
 from synth.model.composition import parse_composition
 from synth.model.targets import IKSettings, Target
-from synth.physics import ik
 from synth.physics.chain import ChainBatch, ChainSpec
-from synth.physics.ik import _solve_sym3, draw_seeds, seed_rng, solve, solve_batch, verify
+from synth.physics.ik import draw_seeds, seed_rng, solve, solve_batch, verify
 from synth.physics.robot import Robot
+from tests.ik_reference import _solve_sym3, solve_batch_numpy
 from tests.utils import random_compositions
 
 SETTINGS = IKSettings()
@@ -98,21 +98,32 @@ def test_batch_result_does_not_depend_on_batch_neighbours(library):
 
 
 @pytest.mark.parametrize("share", [0.0, 0.3, 1.0])
-def test_batch_result_does_not_depend_on_when_the_state_is_compacted(library, monkeypatch, share):
-    """Stopped seeds computed on until the state is compacted (never: 0; at every stop: 1,
-    the solver before the lazy compaction) give the same iterates and errors bit for bit."""
-    compositions = random_compositions(library, 40, seed=31, min_dof=5, max_dof=5)
-    specs = [ChainSpec.from_composition(c) for c in compositions]
+def test_the_compiled_solver_is_the_numpy_solver_bit_for_bit(library, share):
+    """Every seed's iterate and error as the batched numpy solver gives them (whenever it
+    compacts its state: never, 0; at every stop, 1), on chains with prismatic joints, on
+    the same chains with some joints given a full turn (wrapped), reachable and unreachable
+    targets, one target for all or one per seed."""
+    compositions = random_compositions(library, 40, seed=31, min_dof=3, max_dof=7)
     rng = np.random.default_rng(32)
-    seeds = np.concatenate([draw_seeds(s.lower, s.upper, 8, rng) for s in specs]).T
-    batch = ChainBatch.stack(specs, 8)
-    for target in (np.array([0.3, -0.5, 0.6]), np.array([1.5, 1.5, 2.0])):
-        default = solve_batch(batch, target, seeds, SETTINGS)
-        assert default[2].any() and not default[2].all()
-        monkeypatch.setattr(ik, "COMPACT_BELOW", share)
-        other = solve_batch(batch, target, seeds, SETTINGS)
-        monkeypatch.undo()
-        assert all(np.array_equal(a, b) for a, b in zip(default, other, strict=True))
+    checked = wrapped = 0
+    for n in sorted({c.dof for c in compositions}):
+        specs = [ChainSpec.from_composition(c) for c in compositions if c.dof == n]
+        seeds = np.concatenate([draw_seeds(s.lower, s.upper, 8, rng) for s in specs]).T
+        batch = ChainBatch.stack(specs, 8)
+        lower, upper = batch.lower.copy(), batch.upper.copy()
+        turn = (rng.random(lower.shape) < 0.3) & ~batch.prismatic
+        lower[turn], upper[turn] = -np.pi, np.pi  # full turns: the wrap's branch
+        turned = ChainBatch(batch.R, batch.p, batch.prismatic, lower, upper)
+        per_seed = rng.uniform(-1.0, 1.5, size=(3, batch.size))
+        for chains in (batch, turned):
+            for target in (np.array([0.3, -0.5, 0.6]), np.array([1.5, 1.5, 2.0]), per_seed):
+                ours = solve_batch(chains, target, seeds, SETTINGS)
+                theirs = solve_batch_numpy(chains, target, seeds, SETTINGS, compact_below=share)
+                for a, b in zip(ours, theirs, strict=True):
+                    assert a.tobytes() == b.tobytes()
+                checked += batch.size
+        wrapped += int(turn.sum())
+    assert checked > 1000 and wrapped > 50
 
 
 def test_orientation_target(library):

@@ -703,3 +703,159 @@ def distinct_rows(
 def within(q: np.ndarray, seen: np.ndarray, count: int, separation: float) -> bool:
     """q (n,) within ``separation`` of a row of seen[:count] (see :func:`distinct_rows`)."""
     return _within(seen, count, q, separation)
+
+
+_IK = (
+    "void(float64[:, :, :, :], float64[:, :, :], boolean[:, :], float64[:, :], float64[:, :],"
+    " float64[:, :], float64[:, :], float64, int64, int64, float64, float64, float64, float64,"
+    " float64, float64[:, :], float64[:])"
+)
+
+
+@njit(_IK, cache=True)
+def solve_position(
+    R: np.ndarray,
+    p: np.ndarray,
+    prismatic: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    target: np.ndarray,
+    q0: np.ndarray,
+    tolerance: float,
+    max_iterations: int,
+    patience: int,
+    keep_factor: float,
+    full_turn: float,
+    damping: float,
+    bias: float,
+    max_step: float,
+    q_out: np.ndarray,
+    error_out: np.ndarray,
+) -> None:
+    """:func:`~synth.physics.ik.solve_batch` seed by seed into q_out (n, M) and error_out (M,):
+    the chains R (n+1, 3, 3, M or 1), p (n+1, 3, M or 1), prismatic, lower and upper (n, M)
+    of a :class:`~synth.physics.chain.ChainBatch`, the target (3, M or 1) [m], seeds q0
+    (n, M). Each seed's iterations are the numpy solver's column, operation for operation
+    and in the same order (tested bit for bit against it): the change of variables, the walk
+    of :func:`walk`, the error, its Jacobian, the damped 3x3 solve by the adjugate, the
+    capped step and the wrap of full-turn joints. ``keep_factor`` is 1 - the improvement
+    that counts as progress."""
+    n, M = q0.shape
+    one, one_target = R.shape[3] == 1, target.shape[1] == 1
+    u, bu, du = np.empty(n), np.empty(n), np.empty(n)
+    mid, half, full = np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_)
+    revolute, sliding = np.empty(n), np.empty(n)
+    origins, axes, J = np.empty((n + 1, 3)), np.empty((n, 3)), np.empty((n, 3))
+    frame, turned, at = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+    A, C, y = np.empty((3, 3)), np.empty(6), np.empty(3)
+    two_pi = 2.0 * np.pi
+    for k in range(M):
+        kc = 0 if one else k
+        kt = 0 if one_target else k
+        for i in range(n):
+            low, high = lower[i, k], upper[i, k]
+            full[i] = (high - low) >= full_turn
+            mid[i], half[i] = (high + low) / 2.0, (high - low) / 2.0
+            revolute[i] = 0.0 if prismatic[i, k] else 1.0
+            sliding[i] = 1.0 if prismatic[i, k] else 0.0
+            ratio = (q0[i, k] - mid[i]) / half[i]
+            if ratio < -1.0:
+                ratio = -1.0
+            elif ratio > 1.0:
+                ratio = 1.0
+            u[i] = q0[i, k] if full[i] else math.asin(ratio)
+            bu[i] = u[i]
+        best, stall = np.inf, 0
+        for _ in range(max_iterations):
+            # the walk (kernels.walk's column) at q = mid + half sin(u) (u for a full turn)
+            for r in range(3):
+                origins[0, r] = p[0, r, kc]
+                for j in range(3):
+                    frame[r, j] = R[0, r, j, kc]
+            for i in range(n):
+                qi = u[i] if full[i] else mid[i] + half[i] * math.sin(u[i])
+                angle = qi * revolute[i]
+                ci, si, sl = math.cos(angle), math.sin(angle), qi * sliding[i]
+                for r in range(3):
+                    axes[i, r] = frame[r, 2]
+                    x, w = frame[r, 0], frame[r, 1]
+                    frame[r, 0] = x * ci + w * si
+                    frame[r, 1] = w * ci - x * si
+                    at[r] = origins[i, r] + frame[r, 2] * sl
+                f0, f1, f2 = p[i + 1, 0, kc], p[i + 1, 1, kc], p[i + 1, 2, kc]
+                for r in range(3):
+                    origins[i + 1, r] = at[r] + (
+                        frame[r, 0] * f0 + frame[r, 1] * f1 + frame[r, 2] * f2
+                    )
+                if i < n - 1:
+                    for r in range(3):
+                        for j in range(3):
+                            turned[r, j] = (
+                                0.0
+                                + frame[r, 0] * R[i + 1, 0, j, kc]
+                                + frame[r, 1] * R[i + 1, 1, j, kc]
+                                + frame[r, 2] * R[i + 1, 2, j, kc]
+                            )
+                    frame, turned = turned, frame
+            e0 = target[0, kt] - origins[n, 0]
+            e1 = target[1, kt] - origins[n, 1]
+            e2 = target[2, kt] - origins[n, 2]
+            norm = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+            improved = norm < best * keep_factor
+            if norm < best:
+                best = norm
+                for i in range(n):
+                    bu[i] = u[i]
+            stall = 0 if improved else stall + 1
+            if not (norm > tolerance and stall < patience):
+                break
+            # the step: J (n, 3) scaled by dq/du, A = J^T J + lambda I, y = A^-1 e, du = J y
+            for i in range(n):
+                scale = 1.0 if full[i] else half[i] * math.cos(u[i])
+                a0, a1, a2 = axes[i, 0], axes[i, 1], axes[i, 2]
+                if prismatic[i, k]:
+                    J[i, 0], J[i, 1], J[i, 2] = a0 * scale, a1 * scale, a2 * scale
+                else:
+                    r0 = origins[n, 0] - origins[i, 0]
+                    r1 = origins[n, 1] - origins[i, 1]
+                    r2 = origins[n, 2] - origins[i, 2]
+                    J[i, 0] = (a1 * r2 - a2 * r1) * scale
+                    J[i, 1] = (a2 * r0 - a0 * r2) * scale
+                    J[i, 2] = (a0 * r1 - a1 * r0) * scale
+            for a in range(3):
+                for b in range(3):
+                    total = J[0, a] * J[0, b]
+                    for i in range(1, n):
+                        total = total + J[i, a] * J[i, b]
+                    A[a, b] = total
+            lam = damping * norm * norm + bias
+            A[0, 0] += lam
+            A[1, 1] += lam
+            A[2, 2] += lam
+            C[0] = A[1, 1] * A[2, 2] - A[1, 2] * A[1, 2]
+            C[1] = A[0, 2] * A[1, 2] - A[0, 1] * A[2, 2]
+            C[2] = A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]
+            C[3] = A[0, 0] * A[2, 2] - A[0, 2] * A[0, 2]
+            C[4] = A[0, 1] * A[0, 2] - A[0, 0] * A[1, 2]
+            C[5] = A[0, 0] * A[1, 1] - A[0, 1] * A[0, 1]
+            inv_det = 1.0 / (A[0, 0] * C[0] + A[0, 1] * C[1] + A[0, 2] * C[2])
+            y[0] = (C[0] * e0 + C[1] * e1 + C[2] * e2) * inv_det
+            y[1] = (C[1] * e0 + C[3] * e1 + C[4] * e2) * inv_det
+            y[2] = (C[2] * e0 + C[4] * e1 + C[5] * e2) * inv_det
+            for i in range(n):
+                du[i] = J[i, 0] * y[0] + J[i, 1] * y[1] + J[i, 2] * y[2]
+            biggest = abs(du[0])  # np.max: a NaN wins
+            for i in range(1, n):
+                size = abs(du[i])
+                if size > biggest or size != size:
+                    biggest = size
+            # np.minimum(1, max_step / np.maximum(biggest, 1e-300)), NaNs carried as numpy's
+            floor = biggest if (biggest >= 1e-300 or biggest != biggest) else 1e-300
+            factor = max_step / floor
+            factor = factor if (factor < 1.0 or factor != factor) else 1.0
+            for i in range(n):
+                v = u[i] + du[i] * factor
+                u[i] = (v - lower[i, k]) % two_pi + lower[i, k] if full[i] else v
+        error_out[k] = best
+        for i in range(n):
+            q_out[i, k] = bu[i] if full[i] else mid[i] + half[i] * math.sin(bu[i])
