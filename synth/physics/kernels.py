@@ -1,5 +1,7 @@
-"""Compiled loops for :class:`~synth.physics.proximity.BatchedShapes` and
-:meth:`~synth.physics.chain.ChainBatch.frames` (numba, no fastmath).
+"""Compiled loops for :class:`~synth.physics.proximity.BatchedShapes`,
+:meth:`~synth.physics.chain.ChainBatch.frames`, the collision model's free-state and contact
+tests, the batched position IK (:func:`~synth.physics.ik.solve_batch`) and distinctness
+(:class:`~synth.physics.solutions.Distinct`) (numba, no fastmath).
 
 Each kernel walks the configurations one at a time and, within one, the joints, or the
 bodies, the obstacles and the self pairs, with the closed forms of
