@@ -5,6 +5,8 @@ edge checker decides and counts as it did with Coal alone."""
 from __future__ import annotations
 
 import itertools
+from collections import Counter
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,6 +16,7 @@ from synth.model.task import Task
 from synth.physics.collision import SURE, CollisionModel, base_obstacles
 from synth.physics.problem import Problem
 from synth.physics.robot import Robot
+from synth.physics.torques import holding_torques, holds_payload
 from synth.planning.edges import EdgeChecker
 from tests.utils import random_compositions
 
@@ -109,6 +112,54 @@ class _CoalOnly(CollisionModel):
     def blend_free(self, a, b, rest, s, start, Q):
         Q[start] = a * rest[start] + b * s[start]
         return start, None
+
+    @property
+    def closed_forms(self):
+        return None
+
+
+def test_the_compiled_state_and_load_tests_are_pinocchio_s(library):
+    """kernels.state's codes and force_holds_rows' answers against the collision model,
+    Coal and Pinocchio's torques (holds_payload), on states over the joint ranges and near
+    the torque limits (loads scaled so that many torques are within 1 % of a limit)."""
+    task = Task.default()
+    rng = np.random.default_rng(47)
+    codes: Counter[int] = Counter()
+    for composition in random_compositions(library, 8, seed=48, min_dof=3, max_dof=7):
+        robot = Robot.from_composition(composition)
+        problem = Problem.of(robot, task)
+        load = problem.loads[0]
+        Q = rng.uniform(robot.lower, robot.upper, size=(200, robot.nq))
+        tau = np.array([np.abs(holding_torques(robot, load, q)) for q in Q])
+        scale = float(np.median((tau / robot.effort).max(axis=1)))  # about half overloaded
+        for factor in (1.0, 1.0 / scale):
+            scaled = replace(load, force=load.force * factor)
+            phases = (problem.phases[0], scaled, *problem.phases[2:])
+            scaled_problem = replace(problem, phases=phases).with_collisions(problem.collisions)
+            checker = EdgeChecker(scaled_problem)
+            assert checker._state is not None and checker._rows is not None
+            for q in Q:
+                code, pair, value = checker._state(q)
+                codes[code] += 1
+                holds = holds_payload(robot, scaled, q)
+                if code == 0:
+                    assert model_free(problem, q) and holds
+                elif code == 5:
+                    assert model_free(problem, q) and not holds
+                elif code == 2:
+                    assert (pair, value) == problem.collisions.sure_contact(q)
+                elif code == 4:
+                    assert model_free(problem, q)
+            for rows in np.array_split(Q, 20):
+                settled = checker._rows(rows)
+                if settled >= 0:
+                    assert bool(settled) == all(holds_payload(robot, scaled, q) for q in rows)
+    assert codes[0] > 100 and codes[5] > 100 and codes[2] > 100, codes
+
+
+def model_free(problem: Problem, q: np.ndarray) -> bool:
+    d_world, _, d_own, _ = problem.collisions.clearances(q)
+    return d_world > 0.0 and d_own > 0.0
 
 
 def test_blend_free_rows_and_decisions(models):

@@ -431,6 +431,15 @@ class CollisionModel:
         k, pair, value = kernels[3](a, b, rest, s, start, Q, *kernels[2])
         return int(k), None if pair < 0 else (int(pair), float(value))
 
+    @property
+    def closed_forms(self) -> tuple[Any, ...] | None:
+        """The arguments after the configurations of :func:`synth.physics.kernels.free_prefix`
+        (and of the kernels that share them: ``sure_contact``, ``state``): this model's
+        chain (revolute, sliding, R, p), its shapes and :data:`SURE`; None without the closed
+        forms."""
+        kernels = self._kernels
+        return None if kernels is None else kernels[2]
+
     @cached_property
     def _kernels(self) -> tuple[Any, Any, tuple[Any, ...], Any] | None:
         """:func:`synth.physics.kernels.free_prefix`, ``sure_contact``, their arguments after

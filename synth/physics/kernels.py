@@ -430,10 +430,12 @@ def _chain_at(
     p: np.ndarray,
     rotations: np.ndarray,
     origins: np.ndarray,
+    at: np.ndarray,
 ) -> None:
-    """Each joint's frame at q (n,) into rotations (n, 3, 3, 1) and origins (n, 3, 1), from
-    one chain's fixed transforms R (n+1, 3, 3), p (n+1, 3) (``math``'s cosines)."""
-    frame, turned, at = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+    """Each joint's frame at q (n,) into rotations (n, 3, 3, 1) and origins (n, 3, 1), and
+    the TCP's position into at (3,), from one chain's fixed transforms R (n+1, 3, 3), p
+    (n+1, 3) (``math``'s cosines)."""
+    frame, turned = np.empty((3, 3)), np.empty((3, 3))
     for r in range(3):
         at[r] = p[0, r]
         for j in range(3):
@@ -571,10 +573,10 @@ def free_prefix(
     configuration where one is not. A decision, not values: the cosines are ``math``'s, and
     a self pair is skipped once its centres' gap bounds it above ``margin``."""
     n, n_bodies = Q.shape[1], len(carrier)
-    rotations, origins = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1))
+    rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
     centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
     for k in range(Q.shape[0]):
-        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins)
+        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp)
         _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
         if not _free_at(
             centre, axis, half, radius, sphere, obstacle_centres, obstacle_radii, self_pairs, margin
@@ -608,9 +610,9 @@ def sure_contact(
     capsule value (a lower bound on any self value) more than ``margin`` above it. Else
     (-1, 0.0): for Coal to decide. The arguments as :func:`free_prefix`'s."""
     n, n_bodies = len(q), len(carrier)
-    rotations, origins = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1))
+    rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
     centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
-    _chain_at(q, revolute, sliding, R, p, rotations, origins)
+    _chain_at(q, revolute, sliding, R, p, rotations, origins, tcp)
     _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
     return _contact_at(
         centre, axis, half, radius, sphere, obstacle_centres, obstacle_radii, self_pairs, margin
@@ -646,12 +648,12 @@ def blend_free(
     stops at: (k, pair, value), k = m when every row from ``start`` is free, pair -1 when
     the closed forms do not settle row k."""
     n, n_bodies = len(a), len(carrier)
-    rotations, origins = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1))
+    rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
     centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
     for k in range(start, len(s)):
         for j in range(n):
             Q[k, j] = a[j] * rest[k, 0] + b[j] * s[k, 0]
-        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins)
+        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp)
         _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
         if not _free_at(
             centre, axis, half, radius, sphere, obstacle_centres, obstacle_radii, self_pairs, margin
@@ -861,3 +863,122 @@ def solve_position(
         error_out[k] = best
         for i in range(n):
             q_out[i, k] = bu[i] if full[i] else mid[i] + half[i] * math.sin(bu[i])
+
+
+@njit(inline="always")
+def _force_holds(
+    rotations: np.ndarray,
+    origins: np.ndarray,
+    tcp: np.ndarray,
+    sliding: np.ndarray,
+    force: np.ndarray,
+    limit: np.ndarray,
+    slack: np.ndarray,
+) -> int:
+    """Whether the joints hold ``force`` [N] at the TCP (base axes) within ``limit`` [N m | N]:
+    tau_i = J_i . force, J_i = z_i x (p_tcp - o_i) (z_i for a prismatic joint). 1 when every
+    |tau_i| <= limit_i - slack_i, 0 when some |tau_i| > limit_i + slack_i, else -1 (slack:
+    far above the rounding of either this or Pinocchio's -J^T f, so that 1 and 0 are its
+    answers too)."""
+    answer = 1
+    for i in range(len(limit)):
+        z0, z1, z2 = rotations[i, 0, 2, 0], rotations[i, 1, 2, 0], rotations[i, 2, 2, 0]
+        if sliding[i] == 1.0:
+            j0, j1, j2 = z0, z1, z2
+        else:
+            r0 = tcp[0] - origins[i, 0, 0]
+            r1 = tcp[1] - origins[i, 1, 0]
+            r2 = tcp[2] - origins[i, 2, 0]
+            j0, j1, j2 = z1 * r2 - z2 * r1, z2 * r0 - z0 * r2, z0 * r1 - z1 * r0
+        tau = abs(j0 * force[0] + j1 * force[1] + j2 * force[2])
+        if tau > limit[i] + slack[i]:
+            return 0
+        if not tau <= limit[i] - slack[i]:
+            answer = -1
+    return answer
+
+
+_STATE = (
+    "Tuple((int64, int64, float64))(float64[:], float64[:], float64[:], float64[:],"
+    " float64[:], float64[:], float64[:], float64[:], float64[:, :, :], float64[:, :],"
+    " int64[:], float64[:, :], float64[:, :], float64[:], float64[:], boolean[:],"
+    " float64[:, :], float64[:], int64[:, :], float64)"
+)
+
+
+@njit(_STATE, cache=True)
+def state(
+    q: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+    force: np.ndarray,
+    limit: np.ndarray,
+    slack: np.ndarray,
+    revolute: np.ndarray,
+    sliding: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+    carrier: np.ndarray,
+    p_local: np.ndarray,
+    z_local: np.ndarray,
+    half: np.ndarray,
+    radius: np.ndarray,
+    sphere: np.ndarray,
+    obstacle_centres: np.ndarray,
+    obstacle_radii: np.ndarray,
+    self_pairs: np.ndarray,
+    margin: float,
+) -> tuple[int, int, float]:
+    """A planner state's test at q (n,): (code, pair, value). Codes: 0 valid (within
+    [low, high], free as :func:`free_prefix` says it, holding ``force`` as
+    :func:`_force_holds` says it); 1 outside the limits; 2 in contact with (pair, value) as
+    :func:`sure_contact` settles it; 3 neither free nor settled (for Coal); 4 free, the load
+    not settled; 5 free and overloaded. The arguments after ``slack`` as
+    :func:`free_prefix`'s."""
+    n, n_bodies = len(q), len(carrier)
+    for i in range(n):
+        if q[i] < low[i] or q[i] > high[i]:
+            return 1, -1, 0.0
+    rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
+    centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
+    _chain_at(q, revolute, sliding, R, p, rotations, origins, tcp)
+    _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
+    if not _free_at(
+        centre, axis, half, radius, sphere, obstacle_centres, obstacle_radii, self_pairs, margin
+    ):
+        pair, value = _contact_at(
+            centre, axis, half, radius, sphere, obstacle_centres, obstacle_radii, self_pairs, margin
+        )
+        return (2, pair, value) if pair >= 0 else (3, -1, 0.0)
+    holds = _force_holds(rotations, origins, tcp, sliding, force, limit, slack)
+    return (0 if holds == 1 else 5 if holds == 0 else 4), -1, 0.0
+
+
+@njit(
+    "int64(float64[:, :], float64[:], float64[:], float64[:], float64[:], float64[:],"
+    " float64[:, :, :], float64[:, :])",
+    cache=True,
+)
+def force_holds_rows(
+    Q: np.ndarray,
+    force: np.ndarray,
+    limit: np.ndarray,
+    slack: np.ndarray,
+    revolute: np.ndarray,
+    sliding: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+) -> int:
+    """:func:`_force_holds` at every configuration of Q (m, n): 1 when it settles that every
+    one holds, 0 when it settles that one does not, else -1."""
+    n = Q.shape[1]
+    rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
+    answer = 1
+    for k in range(Q.shape[0]):
+        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp)
+        holds = _force_holds(rotations, origins, tcp, sliding, force, limit, slack)
+        if holds == 0:
+            return 0
+        if holds < 0:
+            answer = -1
+    return answer

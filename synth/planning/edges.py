@@ -21,6 +21,7 @@ import operator
 import re
 from collections import Counter
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +42,9 @@ EDGE_STEP = 0.05
 """Largest joint step between the samples of an edge's check [rad | m]."""
 SCREEN = 4
 """The screen before an edge's certificate looks at every SCREEN-th sample."""
+SLACK = 1e-9
+"""The compiled load test (:func:`synth.physics.kernels.state`) settles a joint's torque only
+more than SLACK x (1 + limit) [N m | N] from its limit; closer, Pinocchio's torques decide."""
 DEPTH_SCALE = 0.05
 """A penetration of this depth [m] counts as a 100 % overload (:meth:`EdgeChecker.violation`)."""
 
@@ -119,6 +123,28 @@ class EdgeChecker:
         # as Robot.within_limits, as Python floats (comparing 6 floats costs less than numpy)
         lower, upper = (robot.lower - 1e-9).tolist(), (robot.upper + 1e-9).tolist()
         self._limits = tuple(zip(lower, upper, strict=True))
+        self._state, self._rows = self._compiled(robot.lower - 1e-9, robot.upper + 1e-9)
+
+    def _compiled(
+        self, low: np.ndarray, high: np.ndarray
+    ) -> tuple[Callable[[np.ndarray], tuple[int, int, float]] | None, Callable[..., int] | None]:
+        """The compiled state test and rows' load test (:func:`synth.physics.kernels.state`,
+        ``force_holds_rows``) where the collision model has closed forms and the load is a
+        force alone, else (None, None). Their load test settles only what is more than
+        SLACK x (1 + limit) from a limit (far above the rounding of either torque)."""
+        arguments = self.collisions.closed_forms
+        if arguments is None or not self.load.force_only:
+            return None, None
+        from synth.physics import kernels
+
+        limit = self.holds._limit
+        force = np.asarray(self.load.force, dtype=float)
+        load: tuple[Any, ...] = (force, limit, SLACK * (1.0 + limit))
+        state: tuple[Any, ...] = (low, high, *load, *arguments)
+        return (
+            lambda q: kernels.state(q, *state),
+            lambda Q: kernels.force_holds_rows(Q, *load, *arguments[:4]),
+        )
 
     def state_ok(self, q: np.ndarray) -> bool:
         """Within limits, collision-free and holding the payload (one evaluation; cached)."""
@@ -150,11 +176,35 @@ class EdgeChecker:
         return known
 
     def _valid(self, q: np.ndarray) -> bool:
+        if self._state is not None:
+            return self._valid_compiled(q)
         for v, (low, high) in zip(q.tolist(), self._limits, strict=True):
             if v < low or v > high:  # as Robot.within_limits
                 return False
         if not self.collisions.free_prefix(q[None]):  # not free by the closed forms
             contact = self._contact(q)
+            if contact is not None:
+                self._why[q.tobytes()] = contact
+                return False
+        if not self.holds(q):
+            self._why[q.tobytes()] = None
+            return False
+        return True
+
+    def _valid_compiled(self, q: np.ndarray) -> bool:
+        """:meth:`_valid` from :func:`synth.physics.kernels.state`'s code, Coal and Pinocchio
+        for what it leaves open."""
+        assert self._state is not None
+        code, pair, value = self._state(q)
+        if code == 0:
+            return True
+        if code == 1:
+            return False
+        if code in (2, 5):
+            self._why[q.tobytes()] = (int(pair), float(value)) if code == 2 else None
+            return False
+        if code == 3:  # neither free nor settled: Coal
+            contact = self._contact(q, settled=False)
             if contact is not None:
                 self._why[q.tobytes()] = contact
                 return False
@@ -247,7 +297,8 @@ class EdgeChecker:
                 return False
             k += 1
         self.evaluations += len(Q)
-        if not self.holds.all(Q):  # after the collisions: most rejected edges collide
+        settled = -1 if self._rows is None else self._rows(Q)
+        if not (settled == 1 or (settled < 0 and self.holds.all(Q))):  # after the collisions
             self.edge_failures["overloaded"] += 1
             return False
         return True
