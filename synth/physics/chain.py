@@ -131,8 +131,9 @@ class ChainBatch:
         self.size = prismatic.shape[1]
 
     @classmethod
-    def stack(cls, chains: Sequence[ChainSpec], repeat: int = 1) -> ChainBatch:
-        """A batch of the given chains (same n), each repeated ``repeat`` times in a row."""
+    def stack(cls, chains: Sequence[ChainSpec], repeat: int | Sequence[int] = 1) -> ChainBatch:
+        """A batch of the given chains (same n), each repeated ``repeat`` times in a row (or
+        chain k ``repeat[k]`` times)."""
         fixed = np.repeat(np.stack([c.fixed for c in chains]), repeat, axis=0)  # (M, n+1, 4, 4)
         R = np.ascontiguousarray(fixed[:, :, :3, :3].transpose(1, 2, 3, 0))
         p = np.ascontiguousarray(fixed[:, :, :3, 3].transpose(1, 2, 0))

@@ -360,7 +360,7 @@ def _project_many(
         by_dof.setdefault(chains[k].n, []).append(k)
     out: dict[int, Projection] = {}
     for members in by_dof.values():
-        batch = ChainBatch.stack([chains[k] for k in members for _ in range(len(starts[k]))])
+        batch = ChainBatch.stack([chains[k] for k in members], [len(starts[k]) for k in members])
         q0 = np.concatenate([starts[k] for k in members])
         q, err, ok = solve_batch(batch, target.position, q0.T, settings)
         first = 0

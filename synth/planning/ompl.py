@@ -19,6 +19,7 @@ the goal set is sampled in a fixed order and the shortcutting is deterministic.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import operator
 import struct
@@ -201,45 +202,12 @@ def _solve(
     key = _key(n)
     setup.setStateValidityChecker(lambda s: checker.state_ok_at(key(s)))
 
-    class Motions(ob.MotionValidator):  # type: ignore[name-defined]
-        def checkMotion(self, s1: Any, s2: Any) -> bool:
-            return checker.screen_ok_at(key(s1), key(s2))
-
-    class GoalSet(ob.GoalSampleableRegion):  # type: ignore[name-defined]
-        """The goal configurations, sampled in turn; satisfied on (numerically) one of them."""
-
-        def __init__(self, si: Any, configurations: np.ndarray, known: dict[bytes, float]):
-            super().__init__(si)
-            self.configurations = configurations
-            self.known = known
-            for q in configurations:
-                known[q.tobytes()] = 0.0
-            self.next = 0
-            self.setThreshold(1e-9)
-
-        def sampleGoal(self, state: Any) -> None:
-            _set(state, self.configurations[self.next % len(self.configurations)])
-            self.next += 1
-
-        def maxSampleCount(self) -> int:
-            return len(self.configurations)
-
-        def distanceGoal(self, state: Any) -> float:
-            """The Euclidean distance to the nearest configuration of the set: 0 for one of
-            them, else the square root of the smallest sum of squares (the value of
-            ``min(norm(C - q, axis=1))``, which takes the square root of each sum)."""
-            q = key(state)
-            known = self.known.get(q)
-            if known is None:
-                d = self.configurations - np.frombuffer(q)
-                known = self.known[q] = float(np.sqrt(np.add.reduce(d * d, axis=1).min()))
-            return known
-
-    motions = Motions(si)
+    Motions, GoalSet = _classes()
+    motions = Motions(si, checker, key)
     si.setMotionValidator(motions)
     for q in starts:
         setup.addStartState(_set(space.allocState(), q))
-    goal = GoalSet(si, np.array(goals), {} if distances is None else distances)
+    goal = GoalSet(si, np.array(goals), {} if distances is None else distances, key)
     setup.setGoal(goal)
     chosen = og.RRTConnect(si) if planner == "rrtconnect" else og.BITstar(si)
     setup.setPlanner(chosen)
@@ -257,6 +225,61 @@ def _solve(
     setup.clear()
     del setup, si, motions, goal, chosen, done
     return states
+
+
+@functools.cache
+def _classes() -> tuple[type, type]:
+    """The motion validator and the goal set (OMPL subclasses, made once per process)."""
+    ob, _, _ = load_ompl()
+
+    class Motions(ob.MotionValidator):  # type: ignore[name-defined]
+        """The edge checker's screen of the motion between two states."""
+
+        def __init__(self, si: Any, checker: EdgeChecker, key: Callable[[Any], bytes]):
+            super().__init__(si)
+            self.screen, self.key = checker.screen_ok_at, key
+
+        def checkMotion(self, s1: Any, s2: Any) -> bool:
+            return self.screen(self.key(s1), self.key(s2))
+
+    class GoalSet(ob.GoalSampleableRegion):  # type: ignore[name-defined]
+        """The goal configurations, sampled in turn; satisfied on (numerically) one of them."""
+
+        def __init__(
+            self,
+            si: Any,
+            configurations: np.ndarray,
+            known: dict[bytes, float],
+            key: Callable[[Any], bytes],
+        ):
+            super().__init__(si)
+            self.configurations = configurations
+            self.known = known
+            self.key = key
+            for q in configurations:
+                known[q.tobytes()] = 0.0
+            self.next = 0
+            self.setThreshold(1e-9)
+
+        def sampleGoal(self, state: Any) -> None:
+            _set(state, self.configurations[self.next % len(self.configurations)])
+            self.next += 1
+
+        def maxSampleCount(self) -> int:
+            return len(self.configurations)
+
+        def distanceGoal(self, state: Any) -> float:
+            """The Euclidean distance to the nearest configuration of the set: 0 for one of
+            them, else the square root of the smallest sum of squares (the value of
+            ``min(norm(C - q, axis=1))``, which takes the square root of each sum)."""
+            q = self.key(state)
+            known = self.known.get(q)
+            if known is None:
+                d = self.configurations - np.frombuffer(q)
+                known = self.known[q] = float(np.sqrt(np.add.reduce(d * d, axis=1).min()))
+            return known
+
+    return Motions, GoalSet
 
 
 def _certified(states: list[np.ndarray], checker: EdgeChecker) -> list[np.ndarray]:
