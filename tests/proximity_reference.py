@@ -169,6 +169,14 @@ def _next(
     return np.einsum("ijm,jkm->ikm", R, Rf)  # R Rf
 
 
+def _motions(chain: ChainBatch, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """numpy's cos and sin of each joint's turn, and each joint's slide (n, M): a prismatic
+    joint turns by 0 * q and a revolute one slides by 0 * q."""
+    revolute, sliding = chain._kinds
+    angle = q * revolute
+    return np.cos(angle), np.sin(angle), q * sliding
+
+
 def frames(chain: ChainBatch, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:meth:`ChainBatch.frames` in numpy."""
     n, M = chain.n, q.shape[1]
@@ -176,7 +184,7 @@ def frames(chain: ChainBatch, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p = np.broadcast_to(chain.p[0], (3, M)).copy()
     rotations = np.empty((n, 3, 3, M))
     origins = np.empty((n, 3, M))
-    c, s, slide = chain._motions(q)
+    c, s, slide = _motions(chain, q)
     for i in range(n):
         _turn(c[i], s[i], slide[i], R, p)
         rotations[i], origins[i] = R, p
@@ -194,7 +202,7 @@ def walk(
     origins = np.empty((n + 1, 3, M))
     origins[0] = chain.p[0]
     axes = np.empty((n, 3, M))
-    c, s, slide = chain._motions(q)
+    c, s, slide = _motions(chain, q)
     for i in range(n):
         axes[i] = R[:, 2]
         p = origins[i].copy()

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.robot import Robot
-from tests.utils import random_compositions
+from tests.utils import LIBM_ONLY, numpy_trig_is_libm, random_compositions
 
 
 def test_batched_fk_and_jacobian_equal_pinocchio(library):
@@ -48,6 +49,8 @@ def _reference_walk(batch: ChainBatch, q: np.ndarray) -> tuple[np.ndarray, ...]:
 
 
 def test_the_compiled_walks_give_the_separate_products_bit_for_bit(library):
+    if not numpy_trig_is_libm():
+        pytest.skip(LIBM_ONLY)
     rng = np.random.default_rng(3)
     for dof in (3, 6, 7):
         compositions = random_compositions(library, 6, seed=dof, min_dof=dof, max_dof=dof)

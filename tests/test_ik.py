@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -13,7 +11,7 @@ from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.ik import draw_seeds, seed_rng, solve, solve_batch, verify
 from synth.physics.robot import Robot
 from tests.ik_reference import _solve_sym3, solve_batch_numpy
-from tests.utils import random_compositions
+from tests.utils import LIBM_ONLY, numpy_trig_is_libm, random_compositions
 
 SETTINGS = IKSettings()
 
@@ -99,26 +97,14 @@ def test_batch_result_does_not_depend_on_batch_neighbours(library):
     assert np.array_equal(q_all[:, 8:12], q_one) and np.array_equal(err_all[8:12], err_one)
 
 
-def _numpy_trig_is_libm() -> bool:
-    """numpy's float64 sin, cos and arcsin give libm's values (math's, and numba's) here; on
-    CPUs where numpy takes vectorised versions (e.g. SVML with AVX-512) they can differ in
-    the last bits, and so can two solvers' iterates."""
-    x = np.random.default_rng(0).uniform(-10.0, 10.0, 20_000)
-    return (
-        np.sin(x).tolist() == list(map(math.sin, x.tolist()))
-        and np.cos(x).tolist() == list(map(math.cos, x.tolist()))
-        and np.arcsin(x / 10).tolist() == list(map(math.asin, (x / 10).tolist()))
-    )
-
-
 @pytest.mark.parametrize("share", [0.0, 0.3, 1.0])
 def test_the_compiled_solver_is_the_numpy_solver_bit_for_bit(library, share):
     """Every seed's iterate and error as the batched numpy solver gives them (whenever it
     compacts its state: never, 0; at every stop, 1), on chains with prismatic joints, on
     the same chains with some joints given a full turn (wrapped), reachable and unreachable
     targets, one target for all or one per seed."""
-    if not _numpy_trig_is_libm():
-        pytest.skip("numpy's sin/cos/arcsin are not libm's on this CPU: no bit-for-bit reference")
+    if not numpy_trig_is_libm():
+        pytest.skip(LIBM_ONLY)
     compositions = random_compositions(library, 40, seed=31, min_dof=3, max_dof=7)
     rng = np.random.default_rng(32)
     checked = wrapped = 0

@@ -13,7 +13,7 @@ from synth.physics.problem import Problem
 from synth.physics.proximity import BatchedShapes
 from synth.physics.robot import Robot
 from tests import proximity_reference as reference
-from tests.utils import random_compositions
+from tests.utils import LIBM_ONLY, numpy_trig_is_libm, random_compositions
 
 
 def _cases(library, count: int, seed: int) -> list[tuple[BatchedShapes, np.ndarray, np.ndarray]]:
@@ -69,6 +69,8 @@ def test_values_equal_the_numpy_closed_forms_bit_for_bit(cases):
 def test_frames_equal_the_numpy_chain_walk_bit_for_bit(library):
     """One chain at many configurations (the collision model's case) and many chains at one
     configuration each."""
+    if not numpy_trig_is_libm():
+        pytest.skip(LIBM_ONLY)
     rng = np.random.default_rng(19)
     specs = [
         ChainSpec.from_composition(c)
@@ -86,6 +88,8 @@ def test_frames_equal_the_numpy_chain_walk_bit_for_bit(library):
 def test_walk_equals_the_numpy_chain_walk_bit_for_bit(library):
     """``forward`` and ``pose`` (the IK's FK): one chain at many configurations and many
     chains at one configuration each, 2 to 7 joints, revolute and prismatic."""
+    if not numpy_trig_is_libm():
+        pytest.skip(LIBM_ONLY)
     rng = np.random.default_rng(29)
     for dof in range(2, 8):
         specs = [

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from synth.model.assembly import assemble_urdf
 from synth.model.composition import Enumeration
@@ -19,7 +20,7 @@ from synth.model.targets import IKSettings, Target
 from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.ik import distinct, first_distinct, verify, verify_many
 from synth.physics.robot import KinematicModel, Robot
-from tests.utils import random_compositions
+from tests.utils import LIBM_ONLY, numpy_trig_is_libm, random_compositions
 
 
 def _reference_walk(batch: ChainBatch, q: np.ndarray):
@@ -67,6 +68,8 @@ def _batch(library, count: int, dof: int, repeat: int, seed: int):
 
 
 def test_batched_fk_equals_the_step_it_replaced_bit_for_bit(library):
+    if not numpy_trig_is_libm():
+        pytest.skip(LIBM_ONLY)
     for dof, seed in ((2, 1), (5, 2), (6, 3), (7, 4)):
         batch, q = _batch(library, 12, dof, 5, seed)
         origins, axes, R_tcp, p_tcp, child_R, child_p = _reference_walk(batch, q)
@@ -81,6 +84,8 @@ def test_batched_fk_equals_the_step_it_replaced_bit_for_bit(library):
 
 
 def test_one_chain_batch_takes_any_number_of_configurations(library):
+    if not numpy_trig_is_libm():
+        pytest.skip(LIBM_ONLY)
     batch, _ = _batch(library, 1, 6, 1, 5)
     Q = np.random.default_rng(5).uniform(batch.lower[:, 0], batch.upper[:, 0], size=(9, 6)).T
     _, _, R_tcp, p_tcp, child_R, _ = _reference_walk(batch, Q)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import math
 import shutil
 from pathlib import Path
 
@@ -93,3 +94,19 @@ def without_seconds(value):
     if isinstance(value, list):
         return [without_seconds(v) for v in value]
     return value
+
+
+def numpy_trig_is_libm() -> bool:
+    """numpy's float64 sin, cos and arcsin give libm's values (``math``'s, which the compiled
+    kernels call) on this CPU; where numpy takes vectorised versions (e.g. SVML with
+    AVX-512) they can differ in the last bits, and a numpy reference is not the kernels'
+    bit for bit."""
+    x = np.random.default_rng(0).uniform(-10.0, 10.0, 20_000)
+    return (
+        np.sin(x).tolist() == list(map(math.sin, x.tolist()))
+        and np.cos(x).tolist() == list(map(math.cos, x.tolist()))
+        and np.arcsin(x / 10).tolist() == list(map(math.asin, (x / 10).tolist()))
+    )
+
+
+LIBM_ONLY = "numpy's sin/cos/arcsin are not libm's on this CPU: no bit-for-bit numpy reference"

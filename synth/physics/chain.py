@@ -179,24 +179,16 @@ class ChainBatch:
         """The joint frames from the base to the TCP: (R_tcp or the last joint's child
         rotation when not ``tcp_rotation``, p_tcp, joint origins, joint axes), walked in a
         compiled loop (:func:`synth.physics.kernels.walk`: each joint turned about, or slid
-        along, its z axis, then the fixed transform after it), the cosines and sines numpy's
-        (:meth:`_motions`)."""
+        along, its z axis, then the fixed transform after it; ``math``'s cosines and sines)."""
         from synth.physics import kernels
 
         n, M = self.n, q.shape[1]
         R = np.empty((3, 3, M))
         origins = np.empty((n + 1, 3, M))  # the last one is the TCP's position
         axes = np.empty((n, 3, M))
-        kernels.walk(*self._motions(q), self.R, self.p, tcp_rotation, R, origins, axes)
+        q = np.asarray(q, dtype=float)
+        kernels.walk(q, *self._kinds, self.R, self.p, tcp_rotation, R, origins, axes)
         return R, origins[n], origins[:n], axes
-
-    def _motions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """cos and sin of each joint's turn and each joint's slide (n, M), for all joints at
-        once: a prismatic joint turns by 0 * q and a revolute one slides by 0 * q, so cos, sin
-        and the sums are exactly those of each kind alone (bit for bit)."""
-        revolute, sliding = self._kinds
-        angle = q * revolute
-        return np.cos(angle), np.sin(angle), q * sliding
 
     def angular_jacobian(self, axes: np.ndarray) -> np.ndarray:
         """Angular velocity columns d omega / d q_i (base frame), shape (n, 3, M): a revolute
@@ -218,15 +210,15 @@ class ChainBatch:
             R (n, 3, 3, M) rotations and p (n, 3, M) origins [m] in the base frame: joint i's
             frame turned by (or slid along z by) q_i. The walk is a compiled loop
             (:func:`synth.physics.kernels.frames`, the same operations as
-            :func:`~synth.physics.kernels.walk`), the cosines and sines numpy's
-            (:meth:`_motions`).
+            :func:`~synth.physics.kernels.walk`, ``math``'s cosines and sines).
         """
         from synth.physics import kernels
 
         n, M = self.n, q.shape[1]
         rotations = np.empty((n, 3, 3, M))
         origins = np.empty((n, 3, M))
-        kernels.frames(*self._motions(q), self.R, self.p, rotations, origins)
+        q = np.asarray(q, dtype=float)
+        kernels.frames(q, *self._kinds, self.R, self.p, rotations, origins)
         return rotations, origins
 
     def jacobian(self, p_tcp: np.ndarray, origins: np.ndarray, axes: np.ndarray) -> np.ndarray:

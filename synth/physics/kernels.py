@@ -281,19 +281,21 @@ _FRAMES = (
 
 @njit(_FRAMES, cache=True)
 def frames(
-    c: np.ndarray,
-    s: np.ndarray,
-    slide: np.ndarray,
+    q: np.ndarray,
+    revolute: np.ndarray,
+    sliding: np.ndarray,
     R: np.ndarray,
     p: np.ndarray,
     rotations: np.ndarray,
     origins: np.ndarray,
 ) -> None:
     """:meth:`~synth.physics.chain.ChainBatch.frames` into rotations (n, 3, 3, m) and origins
-    (n, 3, m): each joint's frame turned by (c, s) about its z axis and slid along it by
-    ``slide`` (all (n, m)), then carried on by the fixed transform after it (R (n+1, 3, 3, M),
-    p (n+1, 3, M) [m], M = m or 1 for one chain at every configuration)."""
-    n, m, one = c.shape[0], c.shape[1], R.shape[3] == 1
+    (n, 3, m) at the configurations q (n, m): each joint's frame turned by ``q * revolute``
+    about its z axis (``math``'s cosine and sine: libm's, which are numpy's where numpy does
+    not take vectorised versions) and slid along it by ``q * sliding`` (revolute, sliding:
+    1.0 for the joints of each kind, (n, M)), then carried on by the fixed transform after it
+    (R (n+1, 3, 3, M), p (n+1, 3, M) [m], M = m or 1 for one chain at every configuration)."""
+    n, m, one = q.shape[0], q.shape[1], R.shape[3] == 1
     frame, turned = np.empty((3, 3)), np.empty((3, 3))
     at = np.empty(3)
     for k in range(m):
@@ -303,7 +305,8 @@ def frames(
             for j in range(3):
                 frame[r, j] = R[0, r, j, kc]
         for i in range(n):
-            ci, si, sl = c[i, k], s[i, k], slide[i, k]
+            angle = q[i, k] * revolute[i, kc]
+            ci, si, sl = math.cos(angle), math.sin(angle), q[i, k] * sliding[i, kc]
             for r in range(3):
                 x, y = frame[r, 0], frame[r, 1]
                 frame[r, 0] = x * ci + y * si
@@ -333,9 +336,9 @@ _WALK = (
 
 @njit(_WALK, cache=True)
 def walk(
-    c: np.ndarray,
-    s: np.ndarray,
-    slide: np.ndarray,
+    q: np.ndarray,
+    revolute: np.ndarray,
+    sliding: np.ndarray,
     R: np.ndarray,
     p: np.ndarray,
     tcp_rotation: bool,
@@ -346,8 +349,8 @@ def walk(
     """:meth:`~synth.physics.chain.ChainBatch.pose` and ``forward``'s walk into last (3, 3, m),
     origins (n + 1, 3, m) and axes (n, 3, m): joint i's origin and axis before its motion,
     the TCP's position as origin n, and the TCP's rotation (``tcp_rotation``) or the last
-    joint's child rotation; the motions (c, s, slide) as in :func:`frames`."""
-    n, m, one = c.shape[0], c.shape[1], R.shape[3] == 1
+    joint's child rotation; the motions as in :func:`frames`."""
+    n, m, one = q.shape[0], q.shape[1], R.shape[3] == 1
     frame, turned = np.empty((3, 3)), np.empty((3, 3))
     at = np.empty(3)
     for k in range(m):
@@ -357,7 +360,8 @@ def walk(
             for j in range(3):
                 frame[r, j] = R[0, r, j, kc]
         for i in range(n):
-            ci, si, sl = c[i, k], s[i, k], slide[i, k]
+            angle = q[i, k] * revolute[i, kc]
+            ci, si, sl = math.cos(angle), math.sin(angle), q[i, k] * sliding[i, kc]
             for r in range(3):
                 axes[i, r, k] = frame[r, 2]
                 x, y = frame[r, 0], frame[r, 1]
