@@ -55,6 +55,7 @@ import operator
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from types import ModuleType
 from typing import Any, Literal
 
 import coal
@@ -88,6 +89,16 @@ values there are all above 0."""
 
 _MIN_DISTANCE = operator.attrgetter("min_distance")
 """A Coal ``DistanceResult``'s distance [m]."""
+
+
+@functools.cache
+def _kernels() -> ModuleType:
+    """:mod:`synth.physics.kernels`, imported when first needed (it compiles or loads its
+    kernels), then at the cost of a call."""
+    from synth.physics import kernels
+
+    return kernels
+
 
 GJK_SHAPES = frozenset({"box", "cylinder", "capsule"})
 """Obstacle shapes whose distance to a cylinder Coal computes by GJK (see the module docstring)."""
@@ -393,8 +404,8 @@ class CollisionModel:
         spheres). The configurations it stops at are for :meth:`sure_contact` and then
         :meth:`clearances` to decide: a quicker "free" for the sampling planners' states and
         edge screens, without Coal."""
-        kernels = self._kernels
-        return 0 if kernels is None else int(kernels[0](Q, *kernels[2]))
+        arguments = self.closed_forms
+        return 0 if arguments is None else int(_kernels().free_prefix(Q, *arguments))
 
     def sure_contact(self, q: np.ndarray) -> tuple[int, float] | None:
         """(pair, value [m]) of :meth:`clearances`' closest pair at q (nq,) float64 when the
@@ -403,10 +414,10 @@ class CollisionModel:
         other pair (self pairs by their capsules, a lower bound on their values); there
         :meth:`clearances` finds that pair closest and in contact, and its value within 3e-16
         m of this one. None where they do not settle it (or do not apply): Coal decides."""
-        kernels = self._kernels
-        if kernels is None:
+        arguments = self.closed_forms
+        if arguments is None:
             return None
-        pair, value = kernels[1](q, *kernels[2])
+        pair, value = _kernels().sure_contact(q, *arguments)
         return None if pair < 0 else (int(pair), float(value))
 
     def blend_free(
@@ -424,36 +435,25 @@ class CollisionModel:
         the one it stops at (:func:`synth.physics.kernels.blend_free`): (k, the row's
         contact when the closed forms settle it, else None); k = m when every row from
         ``start`` is free. Without the closed forms: (start, None), row ``start`` written."""
-        kernels = self._kernels
-        if kernels is None:
+        arguments = self.closed_forms
+        if arguments is None:
             Q[start] = a * rest[start] + b * s[start]
             return start, None
-        k, pair, value = kernels[3](a, b, rest, s, start, Q, *kernels[2])
+        k, pair, value = _kernels().blend_free(a, b, rest, s, start, Q, *arguments)
         return int(k), None if pair < 0 else (int(pair), float(value))
 
-    @property
+    @cached_property
     def closed_forms(self) -> tuple[Any, ...] | None:
         """The arguments after the configurations of :func:`synth.physics.kernels.free_prefix`
-        (and of the kernels that share them: ``sure_contact``, ``state``): this model's
-        chain (revolute, sliding, R, p), its shapes and :data:`SURE`; None without the closed
-        forms."""
-        kernels = self._kernels
-        return None if kernels is None else kernels[2]
-
-    @cached_property
-    def _kernels(self) -> tuple[Any, Any, tuple[Any, ...], Any] | None:
-        """:func:`synth.physics.kernels.free_prefix`, ``sure_contact``, their arguments after
-        the configurations (this model's chain and shapes, and :data:`SURE`) and
-        ``blend_free`` (None without the closed forms)."""
+        (and of the kernels that share them: ``sure_contact``, ``blend_free``, ``state``):
+        this model's chain (revolute, sliding, R, p), its shapes and :data:`SURE`; None
+        without the closed forms."""
         if not self.closed_form:
             return None
-        from synth.physics import kernels
-
         chain, shapes = self._batched
         sliding = chain.prismatic[:, 0].astype(float)
         R, p = np.ascontiguousarray(chain.R[..., 0]), np.ascontiguousarray(chain.p[..., 0])
-        arguments = (1.0 - sliding, sliding, R, p, *shapes._shapes(), shapes.self_pairs, SURE)
-        return kernels.free_prefix, kernels.sure_contact, arguments, kernels.blend_free
+        return (1.0 - sliding, sliding, R, p, *shapes._shapes(), shapes.self_pairs, SURE)
 
     def head_values(self, Q: np.ndarray, joints: int) -> tuple[np.ndarray, np.ndarray]:
         """The values of the body-obstacle pairs whose bodies the first ``joints`` joints

@@ -435,11 +435,12 @@ def _chain_at(
     rotations: np.ndarray,
     origins: np.ndarray,
     at: np.ndarray,
+    frame: np.ndarray,
+    turned: np.ndarray,
 ) -> None:
     """Each joint's frame at q (n,) into rotations (n, 3, 3, 1) and origins (n, 3, 1), and
     the TCP's position into at (3,), from one chain's fixed transforms R (n+1, 3, 3), p
-    (n+1, 3) (``math``'s cosines)."""
-    frame, turned = np.empty((3, 3)), np.empty((3, 3))
+    (n+1, 3) (``math``'s cosines; frame and turned (3, 3): the caller's scratch)."""
     for r in range(3):
         at[r] = p[0, r]
         for j in range(3):
@@ -578,9 +579,10 @@ def free_prefix(
     a self pair is skipped once its centres' gap bounds it above ``margin``."""
     n, n_bodies = Q.shape[1], len(carrier)
     rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
+    frame, turned = np.empty((3, 3)), np.empty((3, 3))
     centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
     for k in range(Q.shape[0]):
-        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp)
+        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp, frame, turned)
         _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
         if not _free_at(
             centre, axis, half, radius, sphere, obstacle_centres, obstacle_radii, self_pairs, margin
@@ -615,8 +617,9 @@ def sure_contact(
     (-1, 0.0): for Coal to decide. The arguments as :func:`free_prefix`'s."""
     n, n_bodies = len(q), len(carrier)
     rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
+    frame, turned = np.empty((3, 3)), np.empty((3, 3))
     centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
-    _chain_at(q, revolute, sliding, R, p, rotations, origins, tcp)
+    _chain_at(q, revolute, sliding, R, p, rotations, origins, tcp, frame, turned)
     _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
     return _contact_at(
         centre, axis, half, radius, sphere, obstacle_centres, obstacle_radii, self_pairs, margin
@@ -653,11 +656,12 @@ def blend_free(
     the closed forms do not settle row k."""
     n, n_bodies = len(a), len(carrier)
     rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
+    frame, turned = np.empty((3, 3)), np.empty((3, 3))
     centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
     for k in range(start, len(s)):
         for j in range(n):
             Q[k, j] = a[j] * rest[k, 0] + b[j] * s[k, 0]
-        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp)
+        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp, frame, turned)
         _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
         if not _free_at(
             centre, axis, half, radius, sphere, obstacle_centres, obstacle_radii, self_pairs, margin
@@ -711,6 +715,131 @@ def distinct_rows(
 def within(q: np.ndarray, seen: np.ndarray, count: int, separation: float) -> bool:
     """q (n,) within ``separation`` of a row of seen[:count] (see :func:`distinct_rows`)."""
     return _within(seen, count, q, separation)
+
+
+@njit(inline="always")
+def _ik_walk(
+    u: np.ndarray,
+    full: np.ndarray,
+    mid: np.ndarray,
+    half: np.ndarray,
+    revolute: np.ndarray,
+    sliding: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+    kc: int,
+    origins: np.ndarray,
+    axes: np.ndarray,
+    frame: np.ndarray,
+    turned: np.ndarray,
+    at: np.ndarray,
+) -> None:
+    """:func:`walk`'s column kc at q = mid + half sin(u) (u for a full turn) into origins
+    (n + 1, 3: the TCP's last) and axes (n, 3); frame, turned (3, 3), at (3,): scratch."""
+    n = len(u)
+    for r in range(3):
+        origins[0, r] = p[0, r, kc]
+        for j in range(3):
+            frame[r, j] = R[0, r, j, kc]
+    for i in range(n):
+        qi = u[i] if full[i] else mid[i] + half[i] * math.sin(u[i])
+        angle = qi * revolute[i]
+        ci, si, sl = math.cos(angle), math.sin(angle), qi * sliding[i]
+        for r in range(3):
+            axes[i, r] = frame[r, 2]
+            x, w = frame[r, 0], frame[r, 1]
+            frame[r, 0] = x * ci + w * si
+            frame[r, 1] = w * ci - x * si
+            at[r] = origins[i, r] + frame[r, 2] * sl
+        f0, f1, f2 = p[i + 1, 0, kc], p[i + 1, 1, kc], p[i + 1, 2, kc]
+        for r in range(3):
+            origins[i + 1, r] = at[r] + (frame[r, 0] * f0 + frame[r, 1] * f1 + frame[r, 2] * f2)
+        if i < n - 1:
+            for r in range(3):
+                for j in range(3):
+                    turned[r, j] = (
+                        0.0
+                        + frame[r, 0] * R[i + 1, 0, j, kc]
+                        + frame[r, 1] * R[i + 1, 1, j, kc]
+                        + frame[r, 2] * R[i + 1, 2, j, kc]
+                    )
+            frame, turned = turned, frame
+
+
+@njit(inline="always")
+def _ik_step(
+    u: np.ndarray,
+    e0: float,
+    e1: float,
+    e2: float,
+    norm: float,
+    full: np.ndarray,
+    half: np.ndarray,
+    prismatic: np.ndarray,
+    lower: np.ndarray,
+    origins: np.ndarray,
+    axes: np.ndarray,
+    J: np.ndarray,
+    A: np.ndarray,
+    C: np.ndarray,
+    y: np.ndarray,
+    du: np.ndarray,
+    damping: float,
+    bias: float,
+    max_step: float,
+    two_pi: float,
+) -> None:
+    """One damped step of u (n,) in place from the error e (its norm ``norm``) at the walk's
+    origins and axes: J (n, 3) scaled by dq/du, A = J^T J + lambda I, y = A^-1 e by the
+    adjugate (cofactors C), du = J y capped to ``max_step``, full turns wrapped from
+    ``lower``; J, A, C, y, du: scratch."""
+    n = len(u)
+    for i in range(n):
+        scale = 1.0 if full[i] else half[i] * math.cos(u[i])
+        a0, a1, a2 = axes[i, 0], axes[i, 1], axes[i, 2]
+        if prismatic[i]:
+            J[i, 0], J[i, 1], J[i, 2] = a0 * scale, a1 * scale, a2 * scale
+        else:
+            r0 = origins[n, 0] - origins[i, 0]
+            r1 = origins[n, 1] - origins[i, 1]
+            r2 = origins[n, 2] - origins[i, 2]
+            J[i, 0] = (a1 * r2 - a2 * r1) * scale
+            J[i, 1] = (a2 * r0 - a0 * r2) * scale
+            J[i, 2] = (a0 * r1 - a1 * r0) * scale
+    for a in range(3):
+        for b in range(3):
+            total = J[0, a] * J[0, b]
+            for i in range(1, n):
+                total = total + J[i, a] * J[i, b]
+            A[a, b] = total
+    lam = damping * norm * norm + bias
+    A[0, 0] += lam
+    A[1, 1] += lam
+    A[2, 2] += lam
+    C[0] = A[1, 1] * A[2, 2] - A[1, 2] * A[1, 2]
+    C[1] = A[0, 2] * A[1, 2] - A[0, 1] * A[2, 2]
+    C[2] = A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]
+    C[3] = A[0, 0] * A[2, 2] - A[0, 2] * A[0, 2]
+    C[4] = A[0, 1] * A[0, 2] - A[0, 0] * A[1, 2]
+    C[5] = A[0, 0] * A[1, 1] - A[0, 1] * A[0, 1]
+    inv_det = 1.0 / (A[0, 0] * C[0] + A[0, 1] * C[1] + A[0, 2] * C[2])
+    y[0] = (C[0] * e0 + C[1] * e1 + C[2] * e2) * inv_det
+    y[1] = (C[1] * e0 + C[3] * e1 + C[4] * e2) * inv_det
+    y[2] = (C[2] * e0 + C[4] * e1 + C[5] * e2) * inv_det
+    for i in range(n):
+        du[i] = J[i, 0] * y[0] + J[i, 1] * y[1] + J[i, 2] * y[2]
+    biggest = abs(du[0])  # np.max: a NaN wins
+    for i in range(1, n):
+        size = abs(du[i])
+        if size > biggest or size != size:
+            biggest = size
+    # np.minimum(1, max_step / np.maximum(biggest, 1e-300)), NaNs carried as numpy's
+    floor = biggest if (biggest >= 1e-300 or biggest != biggest) else 1e-300
+    factor = max_step / floor
+    factor = factor if (factor < 1.0 or factor != factor) else 1.0
+    for i in range(n):
+        v = u[i] + du[i] * factor
+        u[i] = (v - lower[i]) % two_pi + lower[i] if full[i] else v
 
 
 _IK = (
@@ -775,36 +904,9 @@ def solve_position(
             bu[i] = u[i]
         best, stall = np.inf, 0
         for _ in range(max_iterations):
-            # the walk (kernels.walk's column) at q = mid + half sin(u) (u for a full turn)
-            for r in range(3):
-                origins[0, r] = p[0, r, kc]
-                for j in range(3):
-                    frame[r, j] = R[0, r, j, kc]
-            for i in range(n):
-                qi = u[i] if full[i] else mid[i] + half[i] * math.sin(u[i])
-                angle = qi * revolute[i]
-                ci, si, sl = math.cos(angle), math.sin(angle), qi * sliding[i]
-                for r in range(3):
-                    axes[i, r] = frame[r, 2]
-                    x, w = frame[r, 0], frame[r, 1]
-                    frame[r, 0] = x * ci + w * si
-                    frame[r, 1] = w * ci - x * si
-                    at[r] = origins[i, r] + frame[r, 2] * sl
-                f0, f1, f2 = p[i + 1, 0, kc], p[i + 1, 1, kc], p[i + 1, 2, kc]
-                for r in range(3):
-                    origins[i + 1, r] = at[r] + (
-                        frame[r, 0] * f0 + frame[r, 1] * f1 + frame[r, 2] * f2
-                    )
-                if i < n - 1:
-                    for r in range(3):
-                        for j in range(3):
-                            turned[r, j] = (
-                                0.0
-                                + frame[r, 0] * R[i + 1, 0, j, kc]
-                                + frame[r, 1] * R[i + 1, 1, j, kc]
-                                + frame[r, 2] * R[i + 1, 2, j, kc]
-                            )
-                    frame, turned = turned, frame
+            _ik_walk(
+                u, full, mid, half, revolute, sliding, R, p, kc, origins, axes, frame, turned, at
+            )
             e0 = target[0, kt] - origins[n, 0]
             e1 = target[1, kt] - origins[n, 1]
             e2 = target[2, kt] - origins[n, 2]
@@ -817,53 +919,28 @@ def solve_position(
             stall = 0 if improved else stall + 1
             if not (norm > tolerance and stall < patience):
                 break
-            # the step: J (n, 3) scaled by dq/du, A = J^T J + lambda I, y = A^-1 e, du = J y
-            for i in range(n):
-                scale = 1.0 if full[i] else half[i] * math.cos(u[i])
-                a0, a1, a2 = axes[i, 0], axes[i, 1], axes[i, 2]
-                if prismatic[i, k]:
-                    J[i, 0], J[i, 1], J[i, 2] = a0 * scale, a1 * scale, a2 * scale
-                else:
-                    r0 = origins[n, 0] - origins[i, 0]
-                    r1 = origins[n, 1] - origins[i, 1]
-                    r2 = origins[n, 2] - origins[i, 2]
-                    J[i, 0] = (a1 * r2 - a2 * r1) * scale
-                    J[i, 1] = (a2 * r0 - a0 * r2) * scale
-                    J[i, 2] = (a0 * r1 - a1 * r0) * scale
-            for a in range(3):
-                for b in range(3):
-                    total = J[0, a] * J[0, b]
-                    for i in range(1, n):
-                        total = total + J[i, a] * J[i, b]
-                    A[a, b] = total
-            lam = damping * norm * norm + bias
-            A[0, 0] += lam
-            A[1, 1] += lam
-            A[2, 2] += lam
-            C[0] = A[1, 1] * A[2, 2] - A[1, 2] * A[1, 2]
-            C[1] = A[0, 2] * A[1, 2] - A[0, 1] * A[2, 2]
-            C[2] = A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]
-            C[3] = A[0, 0] * A[2, 2] - A[0, 2] * A[0, 2]
-            C[4] = A[0, 1] * A[0, 2] - A[0, 0] * A[1, 2]
-            C[5] = A[0, 0] * A[1, 1] - A[0, 1] * A[0, 1]
-            inv_det = 1.0 / (A[0, 0] * C[0] + A[0, 1] * C[1] + A[0, 2] * C[2])
-            y[0] = (C[0] * e0 + C[1] * e1 + C[2] * e2) * inv_det
-            y[1] = (C[1] * e0 + C[3] * e1 + C[4] * e2) * inv_det
-            y[2] = (C[2] * e0 + C[4] * e1 + C[5] * e2) * inv_det
-            for i in range(n):
-                du[i] = J[i, 0] * y[0] + J[i, 1] * y[1] + J[i, 2] * y[2]
-            biggest = abs(du[0])  # np.max: a NaN wins
-            for i in range(1, n):
-                size = abs(du[i])
-                if size > biggest or size != size:
-                    biggest = size
-            # np.minimum(1, max_step / np.maximum(biggest, 1e-300)), NaNs carried as numpy's
-            floor = biggest if (biggest >= 1e-300 or biggest != biggest) else 1e-300
-            factor = max_step / floor
-            factor = factor if (factor < 1.0 or factor != factor) else 1.0
-            for i in range(n):
-                v = u[i] + du[i] * factor
-                u[i] = (v - lower[i, k]) % two_pi + lower[i, k] if full[i] else v
+            _ik_step(
+                u,
+                e0,
+                e1,
+                e2,
+                norm,
+                full,
+                half,
+                prismatic[:, k],
+                lower[:, k],
+                origins,
+                axes,
+                J,
+                A,
+                C,
+                y,
+                du,
+                damping,
+                bias,
+                max_step,
+                two_pi,
+            )
         error_out[k] = best
         for i in range(n):
             q_out[i, k] = bu[i] if full[i] else mid[i] + half[i] * math.sin(bu[i])
@@ -944,8 +1021,9 @@ def state(
         if q[i] < low[i] or q[i] > high[i]:
             return 1, -1, 0.0
     rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
+    frame, turned = np.empty((3, 3)), np.empty((3, 3))
     centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
-    _chain_at(q, revolute, sliding, R, p, rotations, origins, tcp)
+    _chain_at(q, revolute, sliding, R, p, rotations, origins, tcp, frame, turned)
     _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
     if not _free_at(
         centre, axis, half, radius, sphere, obstacle_centres, obstacle_radii, self_pairs, margin
@@ -977,9 +1055,10 @@ def force_holds_rows(
     one holds, 0 when it settles that one does not, else -1."""
     n = Q.shape[1]
     rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
+    frame, turned = np.empty((3, 3)), np.empty((3, 3))
     answer = 1
     for k in range(Q.shape[0]):
-        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp)
+        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp, frame, turned)
         holds = _force_holds(rotations, origins, tcp, sliding, force, limit, slack)
         if holds == 0:
             return 0

@@ -181,11 +181,17 @@ class EdgeChecker:
         for v, (low, high) in zip(q.tolist(), self._limits, strict=True):
             if v < low or v > high:  # as Robot.within_limits
                 return False
-        if not self.collisions.free_prefix(q[None]):  # not free by the closed forms
-            contact = self._contact(q)
-            if contact is not None:
-                self._why[q.tobytes()] = contact
-                return False
+        free = bool(self.collisions.free_prefix(q[None]))  # free by the closed forms
+        return self._collision_free_and_holding(q, free=free, settled=True)
+
+    def _collision_free_and_holding(self, q: np.ndarray, *, free: bool, settled: bool) -> bool:
+        """The rest of :meth:`_valid` within the limits: the contact (:meth:`_contact`, unless
+        ``free``; ``settled``: the closed forms not asked yet), then the load, each refusal's
+        why kept."""
+        contact = None if free else self._contact(q, settled=settled)
+        if contact is not None:
+            self._why[q.tobytes()] = contact
+            return False
         if not self.holds(q):
             self._why[q.tobytes()] = None
             return False
@@ -203,15 +209,8 @@ class EdgeChecker:
         if code in (2, 5):
             self._why[q.tobytes()] = (int(pair), float(value)) if code == 2 else None
             return False
-        if code == 3:  # neither free nor settled: Coal
-            contact = self._contact(q, settled=False)
-            if contact is not None:
-                self._why[q.tobytes()] = contact
-                return False
-        if not self.holds(q):
-            self._why[q.tobytes()] = None
-            return False
-        return True
+        # 3: neither free nor settled (Coal decides); 4: free, the load not settled
+        return self._collision_free_and_holding(q, free=code == 4, settled=False)
 
     def failure(self, q: np.ndarray) -> tuple[str, str]:
         """(kind, reason) of an invalid state that :meth:`state_ok` refused, as
