@@ -13,7 +13,7 @@ from synth.funnel.obstacles import ObstaclesStage
 from synth.model.composition import Enumeration
 from synth.model.shapes import Box
 from synth.model.task import Task
-from synth.physics.chain import ChainSpec
+from synth.physics.chain import ChainBatch, ChainSpec
 from synth.physics.problem import Problem
 from synth.planning.separation import Reach, classify, separation
 
@@ -79,6 +79,59 @@ def test_reach_holds_every_position_the_chain_reaches(library):
             centre = q[:2] + rng.uniform(-1.0, 1.0, 2) * half
             found = test([(robot.tcp_position(q), 0.0)], centre[:, None], half)
             assert found[0, 0], (composition.name, q)
+
+
+def _reach_reference(test: Reach, point: np.ndarray, centres: np.ndarray, half: np.ndarray):
+    """The numpy expressions that :func:`synth.physics.kernels.reach_cells` replaced: (gap,
+    move) of one target at each cell."""
+    R3, p3, origins, axes = test.head.pose(centres)
+    sliding = test.sliding
+    hop = np.sqrt(((origins[1] - origins[0]) ** 2).sum(axis=0))
+    w = np.einsum("jik,jk->ik", R3, point[:, None] - p3)
+    v = point[:, None] - origins[0]
+    along = (v * axes[0]).sum(axis=0)
+    s1 = 1.0 if sliding[0] else np.sqrt(np.maximum((v * v).sum(axis=0) - along**2, 0.0))
+    drift = half[0] * (1.0 if sliding[0] else np.minimum(hop, s1))
+    to_2 = np.sqrt(((point[:, None] - origins[1]) ** 2).sum(axis=0))
+    s2 = 1.0 if sliding[1] else to_2 + drift
+    move = s1 * half[0] + s2 * half[1]
+    return test.bounds.gaps_in_joint_frame(w[:, :, None])[:, 0], np.broadcast_to(move, w[0].shape)
+
+
+def test_reach_kernel_equals_the_numpy_expressions_bit_for_bit(library):
+    """The compiled reaching test's gaps and moves are the numpy expressions' bit for bit,
+    on chains with prismatic joints among their first two too (the Timor kits')."""
+    from synth.physics import kernels
+
+    rng = np.random.default_rng(11)
+    enumeration = Enumeration(library)
+    chains = [
+        ChainSpec.from_composition(enumeration.at(int(k)))
+        for k in rng.choice(np.arange(1, len(enumeration) + 1), size=40, replace=False)
+    ]
+    chains = [c for c in chains if c.n >= 3]
+    chains.append(replace(chains[0], prismatic=np.array([True, False, *chains[0].prismatic[2:]])))
+    chains.append(replace(chains[1], prismatic=np.array([False, True, *chains[1].prismatic[2:]])))
+    kinds = set()
+    for chain in chains:
+        test = Reach(chain)
+        centres = rng.uniform(chain.lower[:2], chain.upper[:2], size=(300, 2)).T
+        half = (chain.upper[:2] - chain.lower[:2]) * rng.uniform(1e-3, 0.1)
+        point = rng.uniform(-2.5, 2.5, 3)
+        if len(kinds) < 2:  # a position the chain reaches: gaps of 0 near it
+            q = rng.uniform(chain.lower, chain.upper)[:, None]
+            point = ChainBatch.stack([chain]).forward(q)[0][:, 0]
+            centres[:, :10] = q[:2]
+        R, p, origins, axes = test.head.pose(centres)
+        gap, move = np.empty(300), np.empty(300)
+        kernels.reach_cells(
+            half, R, p, origins, axes, test.sliding, point, *test._bounds, gap, move
+        )
+        expected_gap, expected_move = _reach_reference(test, point, centres, half)
+        assert gap.tobytes() == expected_gap.tobytes()
+        assert move.tobytes() == expected_move.tobytes()
+        kinds |= {bool(g) for g in gap > 0.0}
+    assert kinds == {True, False}  # targets inside some cells' bounds and outside others'
 
 
 def test_blocked_cells_collide_and_clear_ones_do_not(library):

@@ -1,5 +1,6 @@
 """A record's data as the store writes it: the fast path for lists of floats gives the JSON
-that the element-by-element conversion gives."""
+that the element-by-element conversion gives, and so does the encoder that writes most
+records without converting them first."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from synth.io.results import to_json
+from synth.io.results import Record, record_row, to_json
 
 
 def _reference(value: Any) -> Any:
@@ -45,6 +46,8 @@ def _value(rng: np.random.Generator, depth: int) -> Any:
     if kind == 6:
         items = [_value(rng, depth + 1) for _ in range(int(rng.integers(0, 4)))]
         return tuple(items) if rng.random() < 0.3 else items
+    if kind == 7 and rng.random() < 0.5:  # numpy scalars of other widths, int keys
+        return {3: np.float32(rng.normal()), "b": np.bool_(True), "f": np.float64(2.5)}
     if kind == 7:
         floats = [float(x) for x in rng.normal(size=4)]
         floats[int(rng.integers(0, 4))] = float(rng.choice([np.nan, np.inf]))
@@ -58,3 +61,19 @@ def test_to_json_equals_the_element_by_element_conversion():
         value = {"data": _value(rng, 0), "q": [[0.5, -1.25], (1.0, float("nan"))]}
         ours, theirs = to_json(value), _reference(value)
         assert json.dumps(ours, allow_nan=False) == json.dumps(theirs, allow_nan=False)
+
+
+def test_record_rows_equal_the_converted_json():
+    """record_row's text is ``json.dumps(to_json(data))`` (compact) whether the encoder writes
+    the data itself (finite floats, numpy values) or falls back on the conversion (a
+    non-finite float, one in a numpy array); both kinds occur below."""
+    rng = np.random.default_rng(4)
+    fast = 0
+    for k in range(500):
+        data = {"stage": _value(rng, 0), "q": (np.arange(3.0), [0.5, np.float64(-1.25)])}
+        if k % 7 == 0:  # a numpy NaN (written as NaN, as the conversion leaves it)
+            data["nan"] = np.float64(np.nan)
+        (*_, text) = record_row(Record(k, "B-J1-EE1", 1, "kinematics", False, "", data))
+        assert text == json.dumps(to_json(data), separators=(",", ":"))
+        fast += "NaN" not in text and "null" not in text
+    assert 0 < fast < 500

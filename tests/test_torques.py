@@ -88,12 +88,13 @@ def test_the_bound_at_the_chain_length_equals_the_general_bound(library):
 def test_a_coarse_excess_is_a_failure_of_check_path(library):
     """fails_at_coarse is True exactly when a coarse sample's torques exceed a limit, and
     then check_path fails; on random paths and loads both ways occur."""
-    from synth.physics.torques import COARSE, _times, check_path, fails_at_coarse
+    from synth.physics.path import times_with
+    from synth.physics.torques import COARSE, check_path, fails_at_coarse
 
     seen = {True: 0, False: 0}
     for robot, load, path in _loaded_paths(library, 37, 38):
         coarse = fails_at_coarse(robot, load, path, 0.004)
-        Q = path.at(_times(0.004, path.breaks))[::COARSE]
+        Q = path.at(times_with(0.004, path.breaks))[::COARSE]
         tau = robot.static_torques_many(Q, load.force)
         assert coarse == bool(np.any(np.abs(tau) > robot.effort * (1.0 + LIMIT_RTOL)))
         if coarse:

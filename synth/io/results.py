@@ -96,9 +96,25 @@ def to_json(value: Any) -> Any:
     return value
 
 
+def _plain(value: Any) -> Any:
+    """What :data:`_ENCODER` cannot write itself, as :func:`to_json` converts it."""
+    if isinstance(value, np.ndarray | np.floating | np.integer | np.bool_ | Mapping):
+        return to_json(value)
+    raise TypeError(f"{type(value).__name__} is not JSON")
+
+
+_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False, default=_plain)
+"""Writes ``to_json(data)``'s text of data that holds finite floats alone (it refuses
+non-finite ones, which :func:`to_json` turns into null), without building the converted copy."""
+
+
 def record_row(r: Record) -> tuple[int, str, int, str, int, str, str]:
-    """A record as a row of the ``compositions`` table."""
-    data = json.dumps(to_json(r.data), separators=(",", ":"))
+    """A record as a row of the ``compositions`` table: its data as ``json.dumps(to_json(
+    data))`` writes it (compact)."""
+    try:
+        data = _ENCODER.encode(r.data)
+    except (ValueError, TypeError):  # a non-finite float, a key that is not a str
+        data = json.dumps(to_json(r.data), separators=(",", ":"))
     return (r.index, r.name, r.dof, r.stage, int(r.passed), r.reason, data)
 
 

@@ -59,6 +59,7 @@ def certify(
     holds: Holds,
     violates: Violates,
     max_depth: int = MAX_DEPTH,
+    Q: np.ndarray | None = None,
 ) -> Certificate:
     """Certify the intervals between samples (times must include the path's breaks).
 
@@ -71,8 +72,9 @@ def certify(
             configurations q at its ends, passes the bound test, (k,).
         violates: Whether each configuration's values violate the property, (k,).
         max_depth: Most bisections of one sample step.
+        Q: The configurations at the times (``path.at(times)`` when None).
     """
-    Q = path.at(times)
+    Q = path.at(times) if Q is None else Q
     t0, t1, v0, v1, q0, q1 = times[:-1], times[1:], values[:-1], values[1:], Q[:-1], Q[1:]
     keep = ~holds(v0, v1, q0, q1)
     t0, t1, v0, v1, q0, q1 = t0[keep], t1[keep], v0[keep], v1[keep], q0[keep], q1[keep]

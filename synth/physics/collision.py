@@ -66,7 +66,7 @@ import pinocchio as pin
 from synth.model.shapes import Box, Cylinder, Floor, Shape, Sphere
 from synth.physics.certify import certify_intervals
 from synth.physics.chain import ChainBatch, ChainSpec
-from synth.physics.path import JointPath, sample_times
+from synth.physics.path import JointPath
 from synth.physics.proximity import BatchedShapes
 from synth.physics.robot import Robot
 
@@ -753,8 +753,7 @@ class CollisionModel:
             path: The joint path.
             dt: Sample step in normalised time; the via points' times are added.
         """
-        times = np.union1d(sample_times(dt), path.breaks)
-        Q = path.at(times)
+        times, Q = path.samples(dt)
         D, pairs = self.clearances_along(Q)
         count = len(times)
         lowest = float(D.min())
@@ -811,7 +810,9 @@ class CollisionModel:
             d = D[first_hit]
             which = int(np.argmin(d))
             contact = self.contact(int(pairs[first_hit, which]), float(d[which]))
-            return PathCheck(False, contact, float(times[first_hit]), Q[first_hit], lowest, count)
+            return PathCheck(
+                False, contact, float(times[first_hit]), Q[first_hit].copy(), lowest, count
+            )
         return PathCheck(True, None, np.nan, None, lowest, count)
 
     def _holds(self, d0: np.ndarray, d1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:

@@ -1065,3 +1065,80 @@ def force_holds_rows(
         if holds < 0:
             answer = -1
     return answer
+
+
+@njit(inline="always")
+def _outside(v: float, low: float, high: float) -> float:
+    """``np.maximum(np.maximum(low - v, v - high), 0.0)``."""
+    a, b = low - v, v - high
+    m = a if a >= b else b
+    return m if m >= 0.0 else 0.0
+
+
+@njit(
+    "void(float64[:], float64[:, :, :], float64[:, :], float64[:, :, :], float64[:, :, :],"
+    " boolean[:], float64[:], float64[:], float64[:], float64[:], float64[:, :], float64[:],"
+    " float64[:])",
+    cache=True,
+)
+def reach_cells(
+    half: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+    origins: np.ndarray,
+    axes: np.ndarray,
+    sliding: np.ndarray,
+    point: np.ndarray,
+    rho: np.ndarray,
+    z: np.ndarray,
+    r: np.ndarray,
+    box: np.ndarray,
+    gap: np.ndarray,
+    move: np.ndarray,
+) -> None:
+    """The pieces of the reaching test of :class:`synth.planning.separation.Reach` (the cut in
+    joints 1 and 2) for one target (``point`` [m], base frame) at each cell k of half-widths
+    ``half`` (2,) around a centre where joint 3's frame is R[:, :, k], p[:, k] and joints 1
+    and 2 have origins[j, :, k] and axes[j, :, k] (:meth:`~synth.physics.chain.ChainBatch.
+    pose`): gap[k], the target's gap to the workspace bounds of the chain from joint 3 on (rho,
+    z, r (2,) and box (2, 3)), and move[k], how far the target can move in joint 3's frame
+    over the cell. The numpy expressions' operations in their order."""
+    for k in range(gap.shape[0]):
+        d0, d1, d2 = point[0] - p[0, k], point[1] - p[1, k], point[2] - p[2, k]
+        w0 = R[0, 0, k] * d0 + R[1, 0, k] * d1 + R[2, 0, k] * d2  # the target, joint 3's frame
+        w1 = R[0, 1, k] * d0 + R[1, 1, k] * d1 + R[2, 1, k] * d2
+        w2 = R[0, 2, k] * d0 + R[1, 2, k] * d1 + R[2, 2, k] * d2
+        v0, v1, v2 = (
+            point[0] - origins[0, 0, k],
+            point[1] - origins[0, 1, k],
+            point[2] - origins[0, 2, k],
+        )
+        if sliding[0]:
+            s1 = 1.0
+        else:
+            along = v0 * axes[0, 0, k] + v1 * axes[0, 1, k] + v2 * axes[0, 2, k]
+            e = (v0 * v0 + v1 * v1 + v2 * v2) - along**2
+            s1 = math.sqrt(e if e >= 0.0 else 0.0)
+        if sliding[1]:
+            s2 = 1.0
+        else:
+            h0 = origins[1, 0, k] - origins[0, 0, k]
+            h1 = origins[1, 1, k] - origins[0, 1, k]
+            h2 = origins[1, 2, k] - origins[0, 2, k]
+            hop = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+            drift = half[0] * (1.0 if sliding[0] else (hop if hop <= s1 else s1))
+            t0 = point[0] - origins[1, 0, k]
+            t1 = point[1] - origins[1, 1, k]
+            t2 = point[2] - origins[1, 2, k]
+            s2 = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2) + drift
+        move[k] = s1 * half[0] + s2 * half[1]
+        a = _outside(math.hypot(w0, w1), rho[0], rho[1])
+        b = _outside(w2, z[0], z[1])
+        c = _outside(math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), r[0], r[1])
+        e0 = _outside(w0, box[0, 0], box[1, 0])
+        e1 = _outside(w1, box[0, 1], box[1, 1])
+        e2 = _outside(w2, box[0, 2], box[1, 2])
+        g = math.sqrt(e0**2 + e1**2 + e2**2)
+        m = a if a >= b else b
+        m = m if m >= c else c
+        gap[k] = m if m >= g else g

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -19,6 +20,19 @@ def sample_times(dt: float) -> np.ndarray:
     """Normalised times 0, dt, 2 dt, ..., 1 (the last step may be shorter)."""
     steps = int(np.ceil(1.0 / dt - 1e-9))
     return np.minimum(np.arange(steps + 1) * dt, 1.0)
+
+
+@functools.lru_cache(maxsize=64)
+def _sample_times(dt: float, breaks: bytes) -> np.ndarray:
+    times = np.union1d(sample_times(dt), np.frombuffer(breaks))
+    times.flags.writeable = False
+    return times
+
+
+def times_with(dt: float, breaks: np.ndarray) -> np.ndarray:
+    """Every dt and the given breaks, sorted and distinct (``np.union1d``; kept for the few
+    (dt, breaks) that recur; read-only)."""
+    return _sample_times(float(dt), np.ascontiguousarray(breaks, dtype=float).tobytes())
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,6 +78,21 @@ class JointPath:
         s = cubic_blend(np.clip((t - t0) / width, 0.0, 1.0))[:, None]
         q0, q1 = self.waypoints[segment], self.waypoints[segment + 1]
         return q0 * (1.0 - s) + q1 * s
+
+    def samples(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(times (m,), joint positions (m, nq)) at every dt and at the breaks
+        (:func:`times_with`): the samples of a path's checks, computed once per dt for this
+        path (the collision and torque checks of an edge share them: not to be changed)."""
+        dt = float(dt)
+        known = self._samples.get(dt)
+        if known is None:
+            times = times_with(dt, self.breaks)
+            known = self._samples[dt] = (times, self.at(times))
+        return known
+
+    @cached_property
+    def _samples(self) -> dict[float, tuple[np.ndarray, np.ndarray]]:
+        return {}
 
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(times (m,), joint positions (m, nq)) at the normalised step dt."""

@@ -18,7 +18,6 @@ segment between two configurations within the limits stays within them.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -27,7 +26,7 @@ import numpy as np
 from synth.model.task import Task
 from synth.physics.certify import certify
 from synth.physics.chain import ChainBatch
-from synth.physics.path import JointPath, sample_times
+from synth.physics.path import JointPath, times_with
 from synth.physics.robot import Robot
 from synth.physics.solutions import chain_of
 
@@ -219,18 +218,6 @@ class TorqueCertifier:
         return payload + weight
 
 
-@functools.lru_cache(maxsize=64)
-def _sample_times(dt: float, breaks: bytes) -> np.ndarray:
-    times = np.union1d(sample_times(dt), np.frombuffer(breaks))
-    times.flags.writeable = False
-    return times
-
-
-def _times(dt: float, breaks: np.ndarray) -> np.ndarray:
-    """The samples of a path: every dt and its breaks (cached: most paths have the same)."""
-    return _sample_times(float(dt), np.ascontiguousarray(breaks, dtype=float).tobytes())
-
-
 COARSE = 8
 """:func:`check_path` evaluates every ``COARSE``-th sample first: an overloaded path is
 usually overloaded over many samples, and then only those before the first coarse excess
@@ -262,7 +249,7 @@ def fails_at_coarse(robot: Robot, load: Load, path: JointPath, dt: float) -> boo
     exceeds a torque limit: then :func:`check_path` fails (at the limits or at a torque
     excess no later than that sample), and this tells it from 1/COARSE of the samples.
     False says nothing (the path may still fail)."""
-    times = _times(dt, path.breaks)[::COARSE]
+    times = times_with(dt, path.breaks)[::COARSE]
     certifier = TorqueCertifier.of(robot, load)
     return bool(certifier.violates(certifier.values(path.at(times))).any())
 
@@ -273,8 +260,7 @@ def check_path(robot: Robot, load: Load, path: JointPath, dt: float) -> tuple[bo
     Returns:
         (ok, reason, peak sampled torque ratio max |tau_i| / tau_max_i).
     """
-    times = _times(dt, path.breaks)
-    Q = path.at(times)
+    times, Q = path.samples(dt)
     outside = (robot.lower - 1e-9 > Q) | (robot.upper + 1e-9 < Q)
     if outside.any():
         k, j = np.argwhere(outside)[0]
@@ -295,7 +281,7 @@ def check_path(robot: Robot, load: Load, path: JointPath, dt: float) -> tuple[bo
             float(np.max(torque_ratio(tau[k], robot.effort))),
         )
     peak = float(np.max(torque_ratio(tau, robot.effort)))
-    result = certify(path, times, tau, certifier.values, certifier.holds, certifier.violates)
+    result = certify(path, times, tau, certifier.values, certifier.holds, certifier.violates, Q=Q)
     if result.ok:
         return True, "", peak
     assert result.values is not None

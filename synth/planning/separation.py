@@ -130,19 +130,18 @@ class _Cells:
         return int(self.centres.shape[1])
 
     def split(self, keep: np.ndarray) -> _Cells:
+        """The kept cells, each split in four: the first quarter of every kept cell, then the
+        second, ... (offsets (0, 0), (0, 1), (1, 0), (1, 1) of :data:`_OFFSETS`)."""
         quarter = self.half / 2.0
-        offsets = [(a, b) for a in (0, 1) for b in (0, 1)]
-        centres = np.concatenate(
-            [
-                self.centres[:, keep] + quarter[:, None] * np.array([[2 * a - 1], [2 * b - 1]])
-                for a, b in offsets
-            ],
-            axis=1,
-        )
-        index = np.concatenate(
-            [2 * self.index[:, keep] + np.array([[a], [b]]) for a, b in offsets], axis=1
-        )
+        kept, index = self.centres[:, keep], self.index[:, keep]
+        steps = (quarter[:, None] * (2.0 * _OFFSETS - 1.0))[:, :, None]  # (2, 4, 1)
+        centres = (kept[:, None, :] + steps).reshape(2, -1)
+        index = (2 * index[:, None, :] + _OFFSETS.astype(int)[:, :, None]).reshape(2, -1)
         return _Cells(centres, quarter, index, 2 * self.side)
+
+
+_OFFSETS = np.array([[0.0, 0.0, 1.0, 1.0], [0.0, 1.0, 0.0, 1.0]])
+"""A cell's four quarters: (2, 4) offsets of joints 1 and 2, 0 for the lower half."""
 
 
 def _joined(passable: np.ndarray, reach: np.ndarray) -> bool:
@@ -245,30 +244,35 @@ class Reach:
         self.head = ChainBatch(  # the first two joints, up to joint 3's frame
             batch.R[:3], batch.p[:3], batch.prismatic[:2], batch.lower[:2], batch.upper[:2]
         )
-        self.sliding = chain.prismatic[:2]
+        self.sliding = np.ascontiguousarray(chain.prismatic[:2], dtype=bool)
+        bounds = self.bounds
+        self._bounds = tuple(
+            np.ascontiguousarray(b[..., 0], dtype=float)
+            for b in (bounds.rho, bounds.z, bounds.r, bounds.box)
+        )
 
     def __call__(
         self, targets: list[tuple[np.ndarray, float]], centres: np.ndarray, half: np.ndarray
     ) -> np.ndarray:
         """Per target (point [m], base frame; tolerance [m]) and cell of joints 1 and 2
         (centres (2, K), half-widths (2,)), whether a configuration in the cell may hold the
-        TCP within the tolerance of the point, (targets, K)."""
-        R3, p3, origins, axes = self.head.pose(centres)  # joint 3's frame; joints 1 and 2
-        sliding = self.sliding
-        hop = np.sqrt(((origins[1] - origins[0]) ** 2).sum(axis=0))
+        TCP within the tolerance of the point, (targets, K): with ``s_1 = dist(target, axis
+        1)`` (1 for a prismatic joint), ``s_2 = |target - joint 2's origin| + d_1 min(|joint
+        2's origin - joint 1's|, s_1)`` at the centre (the distance over the cell: how far
+        either moves relative to the other as q_1 moves, the origin at <= its distance from
+        joint 1's, the target at <= s_1), the gap of the target (joint 3's frame) to the
+        bounds of the chain after joint 2 within ``tolerance + s_1 d_1 + s_2 d_2``; one
+        compiled pass over the cells (:func:`synth.physics.kernels.reach_cells`)."""
+        from synth.physics import kernels
+
+        R, p, origins, axes = self.head.pose(centres)  # joint 3's frame; joints 1 and 2
+        gap, move = np.empty(centres.shape[1]), np.empty(centres.shape[1])
         out = []
+        rho, z, r, box = self._bounds
         for point, tolerance in targets:
-            w = np.einsum("jik,jk->ik", R3, point[:, None] - p3)  # the target, joint 3's frame
-            v = point[:, None] - origins[0]
-            along = (v * axes[0]).sum(axis=0)
-            s1 = 1.0 if sliding[0] else np.sqrt(np.maximum((v * v).sum(axis=0) - along**2, 0.0))
-            # |target - joint 2's origin| over the cell: at the centre, plus how far either
-            # moves relative to the other as q_1 moves (the origin at <= hop, the target at s1)
-            drift = half[0] * (1.0 if sliding[0] else np.minimum(hop, s1))
-            to_2 = np.sqrt(((point[:, None] - origins[1]) ** 2).sum(axis=0))
-            s2 = 1.0 if sliding[1] else to_2 + drift
-            move = s1 * half[0] + s2 * half[1]
-            gap = self.bounds.gaps_in_joint_frame(w[:, :, None])[:, 0]
+            kernels.reach_cells(
+                half, R, p, origins, axes, self.sliding, point, rho, z, r, box, gap, move
+            )
             out.append(gap <= tolerance + move)
         return np.array(out)
 
