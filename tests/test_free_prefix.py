@@ -14,9 +14,10 @@ import pytest
 from synth.model.shapes import Box, Sphere
 from synth.model.task import Task
 from synth.physics.collision import SURE, CollisionModel, base_obstacles
+from synth.physics.path import JointPath
 from synth.physics.problem import Problem
 from synth.physics.robot import Robot
-from synth.physics.torques import holding_torques, holds_payload
+from synth.physics.torques import SLACK, TorqueCertifier, check_path, holding_torques, holds_payload
 from synth.planning.edges import EdgeChecker
 from tests.utils import random_compositions
 
@@ -118,6 +119,17 @@ class _CoalOnly(CollisionModel):
         return None
 
 
+def _states(library, task: Task, rng, count: int, seed: int):
+    """(robot, problem, random configurations (count, nq), the median over them of the
+    largest torque ratio under the task's load) of 8 random compositions of 3 to 7 joints."""
+    for composition in random_compositions(library, 8, seed=seed, min_dof=3, max_dof=7):
+        robot = Robot.from_composition(composition)
+        problem = Problem.of(robot, task)
+        Q = rng.uniform(robot.lower, robot.upper, size=(count, robot.nq))
+        tau = np.array([np.abs(holding_torques(robot, problem.loads[0], q)) for q in Q])
+        yield robot, problem, Q, float(np.median((tau / robot.effort).max(axis=1)))
+
+
 def test_the_compiled_state_and_load_tests_are_pinocchio_s(library):
     """kernels.state's codes and force_holds_rows' answers against the collision model,
     Coal and Pinocchio's torques (holds_payload), on states over the joint ranges and near
@@ -125,13 +137,8 @@ def test_the_compiled_state_and_load_tests_are_pinocchio_s(library):
     task = Task.default()
     rng = np.random.default_rng(47)
     codes: Counter[int] = Counter()
-    for composition in random_compositions(library, 8, seed=48, min_dof=3, max_dof=7):
-        robot = Robot.from_composition(composition)
-        problem = Problem.of(robot, task)
+    for robot, problem, Q, scale in _states(library, task, rng, 200, seed=48):
         load = problem.loads[0]
-        Q = rng.uniform(robot.lower, robot.upper, size=(200, robot.nq))
-        tau = np.array([np.abs(holding_torques(robot, load, q)) for q in Q])
-        scale = float(np.median((tau / robot.effort).max(axis=1)))  # about half overloaded
         for factor in (1.0, 1.0 / scale):
             scaled = replace(load, force=load.force * factor)
             phases = (problem.phases[0], scaled, *problem.phases[2:])
@@ -155,6 +162,39 @@ def test_the_compiled_state_and_load_tests_are_pinocchio_s(library):
                 if settled >= 0:
                     assert bool(settled) == all(holds_payload(robot, scaled, q) for q in rows)
     assert codes[0] > 100 and codes[5] > 100 and codes[2] > 100, codes
+
+
+def test_a_settled_torque_certificate_is_check_path_s(library):
+    """Where the compiled torques settle an edge's certificate
+    (``TorqueCertifier.passes_surely``, as the edge checker and the avoidance planner ask),
+    check_path certifies the edge too; the magnitudes are Pinocchio's to far within the
+    slack. On edges between random configurations under the task's load and under loads
+    scaled so that the median state is at its limit, both outcomes occur."""
+    task = Task.default()
+    rng = np.random.default_rng(53)
+    outcomes: Counter[tuple[bool, bool]] = Counter()
+    for robot, problem, Q, scale in _states(library, task, rng, 60, seed=54):
+        load = problem.loads[0]
+        if scale < 1e-6:  # every joint's axis along the force: no torque to scale
+            continue
+        for factor in (1.0, 1.0 / scale):
+            scaled = replace(load, force=load.force * factor)
+            for a, b in zip(Q[::2], Q[1::2], strict=True):
+                b = a + (b - a) * rng.uniform(0.02, 1.0)  # short and long edges
+                segment = JointPath.cubic(a, b)
+                dt = 1.0 / max(2, int(np.ceil(np.max(np.abs(b - a)) / 0.05)))
+                certifier = TorqueCertifier.of(robot, scaled)
+                settled = certifier.passes_surely(segment, dt)
+                ok = check_path(robot, scaled, segment, dt)[0]
+                assert ok or not settled
+                outcomes[settled, ok] += 1
+                _, samples = segment.samples(dt)
+                exact = np.abs(robot.static_torques_many(samples, scaled.force))
+                assert (
+                    np.abs(certifier._magnitudes(samples) - exact).max()
+                    < 1e-3 * SLACK * (1.0 + certifier.limit).min()
+                )
+    assert outcomes[True, True] and outcomes[False, True] and outcomes[False, False], outcomes
 
 
 def model_free(problem: Problem, q: np.ndarray) -> bool:

@@ -947,6 +947,28 @@ def solve_position(
 
 
 @njit(inline="always")
+def _force_torque(
+    rotations: np.ndarray,
+    origins: np.ndarray,
+    tcp: np.ndarray,
+    sliding: np.ndarray,
+    force: np.ndarray,
+    i: int,
+) -> float:
+    """|tau_i| = |J_i . force| [N m | N], J_i = z_i x (p_tcp - o_i) (z_i for a prismatic
+    joint), from one configuration's frames (:func:`_chain_at`)."""
+    z0, z1, z2 = rotations[i, 0, 2, 0], rotations[i, 1, 2, 0], rotations[i, 2, 2, 0]
+    if sliding[i] == 1.0:
+        j0, j1, j2 = z0, z1, z2
+    else:
+        r0 = tcp[0] - origins[i, 0, 0]
+        r1 = tcp[1] - origins[i, 1, 0]
+        r2 = tcp[2] - origins[i, 2, 0]
+        j0, j1, j2 = z1 * r2 - z2 * r1, z2 * r0 - z0 * r2, z0 * r1 - z1 * r0
+    return abs(j0 * force[0] + j1 * force[1] + j2 * force[2])
+
+
+@njit(inline="always")
 def _force_holds(
     rotations: np.ndarray,
     origins: np.ndarray,
@@ -963,15 +985,7 @@ def _force_holds(
     answers too)."""
     answer = 1
     for i in range(len(limit)):
-        z0, z1, z2 = rotations[i, 0, 2, 0], rotations[i, 1, 2, 0], rotations[i, 2, 2, 0]
-        if sliding[i] == 1.0:
-            j0, j1, j2 = z0, z1, z2
-        else:
-            r0 = tcp[0] - origins[i, 0, 0]
-            r1 = tcp[1] - origins[i, 1, 0]
-            r2 = tcp[2] - origins[i, 2, 0]
-            j0, j1, j2 = z1 * r2 - z2 * r1, z2 * r0 - z0 * r2, z0 * r1 - z1 * r0
-        tau = abs(j0 * force[0] + j1 * force[1] + j2 * force[2])
+        tau = _force_torque(rotations, origins, tcp, sliding, force, i)
         if tau > limit[i] + slack[i]:
             return 0
         if not tau <= limit[i] - slack[i]:
@@ -1142,3 +1156,28 @@ def reach_cells(
         m = a if a >= b else b
         m = m if m >= c else c
         gap[k] = m if m >= g else g
+
+
+@njit(
+    "void(float64[:, :], float64[:], float64[:], float64[:], float64[:, :, :], float64[:, :],"
+    " float64[:, :])",
+    cache=True,
+)
+def force_torque_rows(
+    Q: np.ndarray,
+    force: np.ndarray,
+    revolute: np.ndarray,
+    sliding: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """out[k, i] = |tau_i| (:func:`_force_torque`) at every configuration Q[k] (m, n) of one
+    chain (R, p as :func:`_chain_at`'s)."""
+    n = Q.shape[1]
+    rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
+    frame, turned = np.empty((3, 3)), np.empty((3, 3))
+    for k in range(Q.shape[0]):
+        _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp, frame, turned)
+        for i in range(n):
+            out[k, i] = _force_torque(rotations, origins, tcp, sliding, force, i)

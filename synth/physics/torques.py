@@ -18,6 +18,7 @@ segment between two configurations within the limits stays within them.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -205,6 +206,48 @@ class TorqueCertifier:
             ok[redo] = np.all((ends[redo] + b) / 2.0 <= self.limit, axis=1)
         return ok
 
+    @cached_property
+    def _magnitudes(self) -> Callable[[np.ndarray], np.ndarray] | None:
+        """|tau_i| = |J_i . f| at each row of Q (m, nq), compiled
+        (:func:`synth.physics.kernels.force_torque_rows`), for a force alone on a robot
+        built from a composition; None otherwise."""
+        chain = self.chain
+        if chain is None or not self.load.force_only:
+            return None
+        from synth.physics import kernels
+
+        sliding = chain.prismatic[:, 0].astype(float)
+        R, p = np.ascontiguousarray(chain.R[..., 0]), np.ascontiguousarray(chain.p[..., 0])
+        force = np.asarray(self.load.force, dtype=float)
+
+        def magnitudes(Q: np.ndarray) -> np.ndarray:
+            out = np.empty(Q.shape)
+            kernels.force_torque_rows(Q, force, 1.0 - sliding, sliding, R, p, out)
+            return out
+
+        return magnitudes
+
+    def passes_surely(self, path: JointPath, dt: float) -> bool:
+        """True when :func:`check_path` surely passes the path at step dt: its samples within
+        the limits, and from the compiled torque magnitudes of a force alone every sample
+        and every interval's bound with the chain length as the lever (:meth:`holds`' first
+        test) more than ``SLACK x (1 + limit)`` below the limits (far above the rounding of
+        either torque). False says nothing: :func:`check_path` decides (it bisects, takes the
+        levers at the ends, finds the excess)."""
+        magnitudes = self._magnitudes
+        if magnitudes is None:
+            return False
+        _, Q = path.samples(dt)
+        robot = self.robot
+        if (robot.lower - 1e-9 > Q).any() or (robot.upper + 1e-9 < Q).any():
+            return False
+        tau = magnitudes(Q)
+        room = self.limit - SLACK * (1.0 + self.limit)
+        if not (tau <= room).all():
+            return False
+        bound = self._bound_at_length(np.abs(Q[1:] - Q[:-1]))
+        return bool(((tau[:-1] + tau[1:] + bound) / 2.0 <= room).all())
+
     def _bound_at_length(self, dq: np.ndarray) -> np.ndarray:
         """:meth:`bound` with the chain length as the lever at both ends (then the lever is
         the chain length: ``min(L + B, L) = L``), the same values with half the work."""
@@ -217,6 +260,11 @@ class TorqueCertifier:
         )
         return payload + weight
 
+
+SLACK = 1e-9
+"""Compiled torques settle a joint's load only more than SLACK x (1 + limit) [N m | N] from
+its limit (:meth:`TorqueCertifier.passes_surely`, the edge checker's state test); closer,
+Pinocchio's torques decide."""
 
 COARSE = 8
 """:func:`check_path` evaluates every ``COARSE``-th sample first: an overloaded path is

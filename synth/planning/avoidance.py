@@ -25,6 +25,7 @@ from synth.physics.collision import Obstacle
 from synth.physics.ik import draw_seeds, solve
 from synth.physics.path import JointPath
 from synth.physics.problem import Problem
+from synth.physics.torques import TorqueCertifier
 
 
 @dataclass(frozen=True)
@@ -98,9 +99,10 @@ def segment_ok(
 ) -> tuple[bool, str, int]:
     """(ok, reason, evaluations): limits and torques (the load of the task's ``segment``)
     every dt, then certified free."""
-    ok, reason, _ = problem.check_path(path, dt, segment)
-    if not ok:
-        return False, reason, 0
+    if not TorqueCertifier.of(problem.robot, problem.loads[segment]).passes_surely(path, dt):
+        ok, reason, _ = problem.check_path(path, dt, segment)
+        if not ok:
+            return False, reason, 0
     check = problem.collisions.check_path(path, dt)
     if not check.free:
         assert check.contact is not None

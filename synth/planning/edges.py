@@ -31,7 +31,9 @@ from synth.physics.problem import Problem
 from synth.physics.robot import Robot
 from synth.physics.torques import (
     LIMIT_RTOL,
+    SLACK,
     Load,
+    TorqueCertifier,
     check_path,
     describe_excess,
     holding_torques,
@@ -42,9 +44,6 @@ EDGE_STEP = 0.05
 """Largest joint step between the samples of an edge's check [rad | m]."""
 SCREEN = 4
 """The screen before an edge's certificate looks at every SCREEN-th sample."""
-SLACK = 1e-9
-"""The compiled load test (:func:`synth.physics.kernels.state`) settles a joint's torque only
-more than SLACK x (1 + limit) [N m | N] from its limit; closer, Pinocchio's torques decide."""
 DEPTH_SCALE = 0.05
 """A penetration of this depth [m] counts as a 100 % overload (:meth:`EdgeChecker.violation`)."""
 
@@ -347,6 +346,9 @@ class EdgeChecker:
             assert check.contact is not None
             self.edge_failures[failure_kind(check.contact.describe())] += 1
             return False
+        certifier = TorqueCertifier.of(self.robot, self.load)
+        if certifier.passes_surely(segment, 1.0 / steps):
+            return True
         ok, reason, _ = check_path(self.robot, self.load, segment, 1.0 / steps)
         if not ok:
             self.edge_failures[failure_kind(reason)] += 1
