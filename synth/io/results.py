@@ -110,7 +110,8 @@ non-finite ones, which :func:`to_json` turns into null), without building the co
 
 def record_row(r: Record) -> tuple[int, str, int, str, int, str, str]:
     """A record as a row of the ``compositions`` table: its data as ``json.dumps(to_json(
-    data))`` writes it (compact)."""
+    data))`` writes it (compact), for data whose keys are str or int (the stages'; the
+    encoder would write a bool or None key as JSON's, not as ``str``)."""
     try:
         data = _ENCODER.encode(r.data)
     except (ValueError, TypeError):  # a non-finite float, a key that is not a str

@@ -238,15 +238,21 @@ class TorqueCertifier:
         if magnitudes is None:
             return False
         _, Q = path.samples(dt)
-        robot = self.robot
-        if (robot.lower - 1e-9 > Q).any() or (robot.upper + 1e-9 < Q).any():
+        low, high, room = self._settled
+        if (low > Q).any() or (high < Q).any():
             return False
         tau = magnitudes(Q)
-        room = self.limit - SLACK * (1.0 + self.limit)
         if not (tau <= room).all():
             return False
         bound = self._bound_at_length(np.abs(Q[1:] - Q[:-1]))
         return bool(((tau[:-1] + tau[1:] + bound) / 2.0 <= room).all())
+
+    @cached_property
+    def _settled(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`passes_surely`'s bounds: the limits as :func:`check_path` widens them, and
+        the torques' room below their limits."""
+        robot = self.robot
+        return robot.lower - 1e-9, robot.upper + 1e-9, self.limit - SLACK * (1.0 + self.limit)
 
     def _bound_at_length(self, dq: np.ndarray) -> np.ndarray:
         """:meth:`bound` with the chain length as the lever at both ends (then the lever is
