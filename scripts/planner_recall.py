@@ -4,13 +4,14 @@ reference planner with 10x the budget and more IK solutions solve?
 Reads a results folder of ``synth run`` (with the cascade), takes a seeded sample of the
 compositions the obstacles stage rejected, and plans each again with OMPL's planners of the
 cascade, ``--factor`` times the budget, ``--ik-factor`` times the valid start and goal
-configurations wanted, another seed (an independent run, not a continuation), and without the
-cut in joints 1 and 2 (what it proves impossible is planned for, so a reference that solves
-one would show the proof wrong). Every path
-the reference finds goes through the same fine re-check. Prints the misses with an exact
-one-sided 95 % Clopper-Pearson upper bound on the miss rate, and how many retries stopped at
-the lazy planner's cap of rounds (there the reference had fewer than ``--factor`` times the
-evaluations). ``--sample`` above the number of rejections retries all of them (a census).
+configurations wanted, ``REFERENCE_ROUNDS`` lazy rounds (8 times the default), another seed
+(an independent run, not a continuation), and without the cut in joints 1 and 2 (what it
+proves impossible is planned for, so a reference that solves one would show the proof wrong).
+Every path the reference finds goes through the same fine re-check. Prints the misses with an
+exact one-sided 95 % Clopper-Pearson upper bound on the miss rate, and how many retries
+stopped at the lazy planner's cap of rounds (there the reference had fewer than ``--factor``
+times the evaluations). ``--sample`` above the number of rejections retries all of them (a
+census).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from synth.model.composition import Enumeration
 from synth.model.library import load_library
 from synth.model.task import Task
 from synth.physics.path import JointPath
-from synth.planning.ompl import MAX_ROUNDS
+from synth.planning.ompl import REFERENCE_ROUNDS
 
 
 def clopper_pearson_upper(k: int, n: int, level: float = 0.95) -> float:
@@ -60,6 +61,7 @@ def reference_task(task: Task, factor: int, ik_factor: int) -> Task:
         cascade=planners,
         budget=factor * task.planner.budget,
         goal_samples=ik_factor * task.planner.goal_samples,
+        rounds=max(REFERENCE_ROUNDS, task.planner.rounds),
         cut=False,  # the reference plans on what the cut proves: a check of the proofs too
     )
     return replace(task, planner=settings, seed=task.seed + 1)
@@ -97,7 +99,7 @@ def _retry(job: tuple[Task, int, Record]) -> tuple[str, bool, float, str, bool]:
     steps = verdict.candidate.data["obstacles"]["steps"]
     own = record.data["obstacles"]["steps"][-1]
     detail = f"reference: {_sets(steps[-1])}; the cascade's: {_sets(own)}"
-    capped = steps[-1].get("rounds", 0) >= MAX_ROUNDS and not verdict.passed
+    capped = steps[-1].get("rounds", 0) >= task.planner.rounds and not verdict.passed
     return record.name, verdict.passed, time.process_time() - started, detail, capped
 
 
@@ -137,7 +139,7 @@ def main() -> None:
             outcomes.append(outcome)
             verdict = "MISS: solved by the reference" if ok else "rejected by the reference too"
             if capped:
-                verdict += f", at the cap of {MAX_ROUNDS} lazy rounds"
+                verdict += f", at the cap of {reference.planner.rounds} lazy rounds"
             print(f"  {len(outcomes):4d} {name}: {verdict} ({cpu:.2f} s; {detail})", flush=True)
     misses = [(name, cpu) for name, ok, cpu, _, _ in outcomes if ok]
     at_cap = sum(o[4] for o in outcomes)
@@ -146,7 +148,7 @@ def main() -> None:
         f"misses: {k} of {n} ({100 * k / n:.2f} %), exact 95 % upper bound "
         f"{100 * clopper_pearson_upper(k, n):.2f} % (Clopper-Pearson, one-sided); reference "
         f"CPU {sum(o[2] for o in outcomes):.0f} s, wall {time.perf_counter() - started:.0f} s; "
-        f"{at_cap} reference runs stopped at the cap of {MAX_ROUNDS} "
+        f"{at_cap} reference runs stopped at the cap of {reference.planner.rounds} "
         "lazy rounds"
     )
 

@@ -53,13 +53,20 @@ def _post(robot: Robot) -> Sphere:
     return Sphere(tuple(robot.link_segments(mid)[1].mean(axis=0)), 0.05, "post")
 
 
-def _plan_from_sets(checker: EdgeChecker):
-    """RRTConnect (seeded, 20000 evaluations) between the scene's start and goal sets."""
+def _plan_from_sets(checker: EdgeChecker, rounds: int = 8):
+    """RRTConnect (seeded, 20000 evaluations, ``rounds`` lazy rounds) between the scene's
+    start and goal sets."""
     rng = np.random.default_rng(5)
     starts = configuration_set(checker, checker.problem.start, (Q_START,), rng).valid
     goals = configuration_set(checker, checker.problem.goal, (Q_GOAL,), rng).valid
     return plan_between(
-        checker, list(starts), list(goals), planner="rrtconnect", budget=20000, seed=7
+        checker,
+        list(starts),
+        list(goals),
+        planner="rrtconnect",
+        budget=20000,
+        seed=7,
+        rounds=rounds,
     )
 
 
@@ -240,6 +247,9 @@ def test_lazy_planning_replans_around_an_edge_the_certificate_rejects(library):
     checker = Refusing(Problem.of(robot, task).with_collisions(collisions))
     plan = _plan_from_sets(checker)
     assert plan.result.ok and plan.rounds >= 2
+    capped = _plan_from_sets(Refusing(Problem.of(robot, task).with_collisions(collisions)), 1)
+    assert not capped.result.ok and capped.rounds == 1  # planner.rounds = 1: no second round
+    assert capped.result.reason.startswith("no path in 1 lazy rounds (")
     waypoints = plan.result.path.waypoints
     fresh = EdgeChecker(Problem.of(robot, task).with_collisions(collisions))
     assert all(fresh.edge_ok(a, b) for a, b in itertools.pairwise(waypoints))

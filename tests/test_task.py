@@ -127,6 +127,7 @@ def test_floor_is_off_unless_the_task_has_one_and_targets_must_be_above_it():
         ),
         (('cascade = ["proposed", "rrtconnect"]', "cascade = []"), "planner.cascade", "a list"),
         (("budget = 10000", "budget = 0"), "planner.budget", "must be in [1, 1e+06], got 0"),
+        (("rounds = 8 ", "rounds = 0 "), "planner.rounds", "must be in [1, 1024], got 0"),
         (
             ("goal_samples = 32", "goal_samples = -1"),
             "planner.goal_samples",

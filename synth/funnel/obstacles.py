@@ -443,6 +443,7 @@ class ObstaclesStage(PerCandidateStage):
             planner=planner,  # type: ignore[arg-type]
             budget=problem.planner.budget,
             seed=_seed(problem, leg.tag(candidate.name), planner),
+            rounds=problem.planner.rounds,
         )
         found["evaluations"] = checker.evaluations
         found["planner_states"] = plan.raw_states
@@ -451,8 +452,15 @@ class ObstaclesStage(PerCandidateStage):
         result = plan.result
         if not result.ok:
             edges = ", ".join(f"{k} {n}" for k, n in checker.edge_failures.most_common(3))
+            settings = problem.planner
+            within = (
+                f"in {settings.rounds} lazy rounds ({plan.planning} of {settings.budget} "
+                "evaluations)"
+                if plan.rounds >= settings.rounds and plan.planning < settings.budget
+                else f"within {settings.budget} evaluations"
+            )
             reason = (
-                f"{LABELS[planner]} found no path within {problem.planner.budget} evaluations "
+                f"{LABELS[planner]} found no path {within} "
                 f"from {len(starts.valid)} start to {len(ends)} goal configurations "
                 f"({starts.describe()}; {goals.describe()}"
                 + (f"; rejected edges: {edges}" if edges else "")

@@ -102,6 +102,7 @@ TASK_BOUNDS: dict[str, Bound] = {
     "planner.rrt_goal_bias": Bound(0.0, 1.0),
     "planner.check_factor": Bound(1, 100),
     "planner.budget": Bound(1, 1_000_000),
+    "planner.rounds": Bound(1, 1024),
     "planner.goal_samples": Bound(0, 1024),
     "planner.backtrack": Bound(0, 16),
 }

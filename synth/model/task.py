@@ -79,6 +79,8 @@ class PlannerSettings:
             ``rrtconnect`` and ``bitstar`` in joint space; a composition passes when one solves it.
         budget: Evaluations (configurations whose collision distances are computed) each OMPL
             planner may spend on one composition; a deterministic measure of work.
+        rounds: Most lazy planning rounds of an OMPL planner on one segment (a round ends at a
+            found path with an edge that fails certification; the next plans again around it).
         goal_samples: Valid configurations wanted per target in the OMPL planners' start and
             goal sets, searched from the kept IK solutions (also the search's random seeds).
         extension: Margin by which an obstacle is extended to place intermediate points [m].
@@ -98,6 +100,7 @@ class PlannerSettings:
     method: Planner = "both"
     cascade: tuple[str, ...] = ("proposed", "rrtconnect")
     budget: int = 10000
+    rounds: int = 8
     goal_samples: int = 32
     extension: float = 0.15
     max_intermediate: int = 6
@@ -672,6 +675,7 @@ class _Parser:
                 "method",
                 "cascade",
                 "budget",
+                "rounds",
                 "goal_samples",
                 "extension",
                 "max_intermediate",
@@ -710,6 +714,7 @@ class _Parser:
             method=cast(Planner, method),
             cascade=tuple(cascade),
             budget=self.integer(pl.get("budget", pd.budget), "planner.budget", 1),
+            rounds=self.integer(pl.get("rounds", pd.rounds), "planner.rounds", 1),
             goal_samples=self.integer(
                 pl.get("goal_samples", pd.goal_samples), "planner.goal_samples", 0
             ),

@@ -41,8 +41,9 @@ LABELS = {"rrtconnect": "OMPL RRTConnect", "bitstar": "OMPL BIT*"}
 
 SHORTCUT_SHARE = 0.25
 """Share of the budget (beyond it) that the shortcutting may spend."""
-MAX_ROUNDS = 64
-"""Most lazy planning rounds (each ends at a found path with an edge that fails certification)."""
+REFERENCE_ROUNDS = 64
+"""The lazy rounds of the recall reference (``scripts/planner_recall.py``): eight times the
+default of ``planner.rounds``."""
 
 
 def load_ompl() -> tuple[ModuleType, ModuleType, ModuleType]:
@@ -113,6 +114,7 @@ def plan_between(
     planner: OMPLPlanner,
     budget: int,
     seed: int,
+    rounds: int = 8,
 ) -> JointPlan:
     """A certified joint path from any of ``starts`` to any of ``goals`` (valid states).
 
@@ -133,13 +135,14 @@ def plan_between(
         budget: Evaluations the planner may spend (the shortcutting may spend a further
             SHORTCUT_SHARE of it).
         seed: Seed of OMPL's generators for this problem (1 .. 2**31 - 1).
+        rounds: Most lazy rounds (``planner.rounds``).
     """
     spent_before = checker.evaluations
     limit = spent_before + budget
     states: list[np.ndarray] = []
-    rounds = 0
+    cap, rounds = rounds, 0
     distances: dict[bytes, float] = {}  # the goal set's distances, kept between the rounds
-    while checker.evaluations < limit and rounds < MAX_ROUNDS:
+    while checker.evaluations < limit and rounds < cap:
         rounds += 1
         found = _solve(checker, starts, goals, planner, limit, seed, distances)
         if found is None:
@@ -154,7 +157,9 @@ def plan_between(
         return JointPlan(
             PlanResult(
                 False,
-                f"no path within {budget} evaluations",
+                f"no path within {budget} evaluations"
+                if checker.evaluations >= limit or rounds < cap
+                else f"no path in {cap} lazy rounds ({planning} of {budget} evaluations)",
                 None,
                 evaluations=planning,
             ),
