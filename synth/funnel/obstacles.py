@@ -452,15 +452,8 @@ class ObstaclesStage(PerCandidateStage):
         result = plan.result
         if not result.ok:
             edges = ", ".join(f"{k} {n}" for k, n in checker.edge_failures.most_common(3))
-            settings = problem.planner
-            within = (
-                f"in {settings.rounds} lazy rounds ({plan.planning} of {settings.budget} "
-                "evaluations)"
-                if plan.rounds >= settings.rounds and plan.planning < settings.budget
-                else f"within {settings.budget} evaluations"
-            )
             reason = (
-                f"{LABELS[planner]} found no path {within} "
+                f"{LABELS[planner]} found {result.reason} "
                 f"from {len(starts.valid)} start to {len(ends)} goal configurations "
                 f"({starts.describe()}; {goals.describe()}"
                 + (f"; rejected edges: {edges}" if edges else "")

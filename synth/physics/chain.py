@@ -196,6 +196,19 @@ class ChainBatch:
         return np.where(self.prismatic[:, None, :], 0.0, axes)
 
     @functools.cached_property
+    def first(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The first chain as the single-chain kernels take it (``kernels._chain_at``): 1.0
+        for its revolute joints (n,), 1.0 for its prismatic ones (n,), R (n+1, 3, 3) and
+        p (n+1, 3), contiguous."""
+        revolute, sliding = (np.ascontiguousarray(k[:, 0]) for k in self._kinds)
+        return (
+            revolute,
+            sliding,
+            np.ascontiguousarray(self.R[..., 0]),
+            np.ascontiguousarray(self.p[..., 0]),
+        )
+
+    @functools.cached_property
     def _kinds(self) -> tuple[np.ndarray, np.ndarray]:
         """(1.0 for revolute joints, 1.0 for prismatic ones), (n, M) each."""
         return (~self.prismatic).astype(float), self.prismatic.astype(float)

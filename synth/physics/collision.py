@@ -451,9 +451,7 @@ class CollisionModel:
         if not self.closed_form:
             return None
         chain, shapes = self._batched
-        sliding = chain.prismatic[:, 0].astype(float)
-        R, p = np.ascontiguousarray(chain.R[..., 0]), np.ascontiguousarray(chain.p[..., 0])
-        return (1.0 - sliding, sliding, R, p, *shapes._shapes(), shapes.self_pairs, SURE)
+        return (*chain.first, *shapes._shapes(), shapes.self_pairs, SURE)
 
     def head_values(self, Q: np.ndarray, joints: int) -> tuple[np.ndarray, np.ndarray]:
         """The values of the body-obstacle pairs whose bodies the first ``joints`` joints

@@ -426,6 +426,19 @@ _BLEND = types.Tuple((types.int64, types.int64, types.float64))(
 
 
 @njit(inline="always")
+def _chain_scratch(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_chain_at`'s outputs and scratch for a chain of n joints: rotations
+    (n, 3, 3, 1), origins (n, 3, 1), the TCP (3,), frame and turned (3, 3)."""
+    return (
+        np.empty((n, 3, 3, 1)),
+        np.empty((n, 3, 1)),
+        np.empty(3),
+        np.empty((3, 3)),
+        np.empty((3, 3)),
+    )
+
+
+@njit(inline="always")
 def _chain_at(
     q: np.ndarray,
     revolute: np.ndarray,
@@ -578,8 +591,7 @@ def free_prefix(
     configuration where one is not. A decision, not values: the cosines are ``math``'s, and
     a self pair is skipped once its centres' gap bounds it above ``margin``."""
     n, n_bodies = Q.shape[1], len(carrier)
-    rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
-    frame, turned = np.empty((3, 3)), np.empty((3, 3))
+    rotations, origins, tcp, frame, turned = _chain_scratch(n)
     centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
     for k in range(Q.shape[0]):
         _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp, frame, turned)
@@ -616,8 +628,7 @@ def sure_contact(
     capsule value (a lower bound on any self value) more than ``margin`` above it. Else
     (-1, 0.0): for Coal to decide. The arguments as :func:`free_prefix`'s."""
     n, n_bodies = len(q), len(carrier)
-    rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
-    frame, turned = np.empty((3, 3)), np.empty((3, 3))
+    rotations, origins, tcp, frame, turned = _chain_scratch(n)
     centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
     _chain_at(q, revolute, sliding, R, p, rotations, origins, tcp, frame, turned)
     _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
@@ -655,8 +666,7 @@ def blend_free(
     stops at: (k, pair, value), k = m when every row from ``start`` is free, pair -1 when
     the closed forms do not settle row k."""
     n, n_bodies = len(a), len(carrier)
-    rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
-    frame, turned = np.empty((3, 3)), np.empty((3, 3))
+    rotations, origins, tcp, frame, turned = _chain_scratch(n)
     centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
     for k in range(start, len(s)):
         for j in range(n):
@@ -1034,8 +1044,7 @@ def state(
     for i in range(n):
         if q[i] < low[i] or q[i] > high[i]:
             return 1, -1, 0.0
-    rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
-    frame, turned = np.empty((3, 3)), np.empty((3, 3))
+    rotations, origins, tcp, frame, turned = _chain_scratch(n)
     centre, axis = np.empty((n_bodies, 3)), np.empty((n_bodies, 3))
     _chain_at(q, revolute, sliding, R, p, rotations, origins, tcp, frame, turned)
     _poses(rotations, origins, 0, carrier, p_local, z_local, centre, axis)
@@ -1068,8 +1077,7 @@ def force_holds_rows(
     """:func:`_force_holds` at every configuration of Q (m, n): 1 when it settles that every
     one holds, 0 when it settles that one does not, else -1."""
     n = Q.shape[1]
-    rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
-    frame, turned = np.empty((3, 3)), np.empty((3, 3))
+    rotations, origins, tcp, frame, turned = _chain_scratch(n)
     answer = 1
     for k in range(Q.shape[0]):
         _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp, frame, turned)
@@ -1175,8 +1183,7 @@ def force_torque_rows(
     """out[k, i] = |tau_i| (:func:`_force_torque`) at every configuration Q[k] (m, n) of one
     chain (R, p as :func:`_chain_at`'s)."""
     n = Q.shape[1]
-    rotations, origins, tcp = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1)), np.empty(3)
-    frame, turned = np.empty((3, 3)), np.empty((3, 3))
+    rotations, origins, tcp, frame, turned = _chain_scratch(n)
     for k in range(Q.shape[0]):
         _chain_at(Q[k], revolute, sliding, R, p, rotations, origins, tcp, frame, turned)
         for i in range(n):

@@ -216,13 +216,12 @@ class TorqueCertifier:
             return None
         from synth.physics import kernels
 
-        sliding = chain.prismatic[:, 0].astype(float)
-        R, p = np.ascontiguousarray(chain.R[..., 0]), np.ascontiguousarray(chain.p[..., 0])
+        revolute, sliding, R, p = chain.first
         force = np.asarray(self.load.force, dtype=float)
 
         def magnitudes(Q: np.ndarray) -> np.ndarray:
             out = np.empty(Q.shape)
-            kernels.force_torque_rows(Q, force, 1.0 - sliding, sliding, R, p, out)
+            kernels.force_torque_rows(Q, force, revolute, sliding, R, p, out)
             return out
 
         return magnitudes

@@ -112,6 +112,7 @@ class EdgeChecker:
         self.collisions = problem.collisions
         self.load = problem.loads[segment]
         self.holds = PayloadTest(robot, self.load)
+        self._torques = TorqueCertifier.of(robot, self.load)
         self.evaluations = 0
         self.edge_failures: Counter[str] = Counter()
         self._edges: dict[bytes, bool] = {}
@@ -346,8 +347,7 @@ class EdgeChecker:
             assert check.contact is not None
             self.edge_failures[failure_kind(check.contact.describe())] += 1
             return False
-        certifier = TorqueCertifier.of(self.robot, self.load)
-        if certifier.passes_surely(segment, 1.0 / steps):
+        if self._torques.passes_surely(segment, 1.0 / steps):
             return True
         ok, reason, _ = check_path(self.robot, self.load, segment, 1.0 / steps)
         if not ok:
